@@ -20,6 +20,7 @@ from tmem.errors import ConfigError
 from tmem.model import Model
 from tmem.model.beam import Section
 from tmem.model.contact import TREADS, HertzContact, LinearContact
+from tmem.model.dispersion import critical_speed
 from tmem.model.track import Support, Track, TrackParams, build_mesh
 from tmem.model.vehicle import HalfCarParams, MovingLoads, half_car
 from tmem.solve.plan import Plan
@@ -33,6 +34,9 @@ PRECISIONS = ("f64", "f32")
 CONTACT_LAWS = ("hertz", "linear")
 #: Shortest free rail beyond the outermost wheel at either end of the domain (m).
 MIN_MARGIN = 1.0
+#: Most pad phases a plan may hold: each keeps a factorisation (about 3 MB at the default
+#: mesh), so this bounds memory (57 phases at the defaults).
+MAX_PHASES = 1000
 
 
 @dataclass
@@ -285,6 +289,14 @@ def build(cfg: DictConfig) -> tuple[Model, Plan]:
     choice(cfg, "engine", ENGINES)
     V = speed(cfg)
     params = track_params(cfg)
+    v_cr = critical_speed(params)
+    if V >= v_cr:
+        raise ConfigError(
+            "speed_kmh",
+            cfg.speed_kmh,
+            f"must be below the track's critical speed, {v_cr * 3.6:.0f} km/h "
+            "(least phase velocity of the smeared, undamped track)",
+        )
     body, contact = vehicle(cfg)
     positions = body.wheel_positions if contact is not None else body.positions
     length = positive(cfg, "track.mesh.length", "m")
@@ -320,6 +332,14 @@ def build(cfg: DictConfig) -> tuple[Model, Plan]:
         positive(cfg, "simulation.ramp", "m", allow_zero=True),
         params.discrete_pads,
     )
+    if plan.n_phases > MAX_PHASES:
+        period = params.pad_spacing / V
+        raise ConfigError(
+            "solver.dt_max",
+            cfg.solver.dt_max,
+            f"needs {plan.n_phases} pad phases of T_p = {period:.4g} s, more than the "
+            f"{MAX_PHASES} the plan can hold: must be >= {period / MAX_PHASES:.3g} s",
+        )
     positive(cfg, "solver.newton_tol", "-")
     if cfg.solver.newton_max_iter < 1:
         raise ConfigError("solver.newton_max_iter", cfg.solver.newton_max_iter, "must be >= 1")

@@ -70,3 +70,31 @@ def test_bad_input_is_refused():
         stats.summary([1.0])
     with pytest.raises(ValueError, match="finite"):
         stats.summary([1.0, np.nan])
+
+
+def test_metric_table_gives_every_statistic_of_a_scenario():
+    rng = np.random.default_rng(3)
+    n = 200
+    fmax = 80e3 + 5e3 * rng.gumbel(size=n)
+    fmin = 60e3 - 4e3 * rng.gumbel(size=n)
+    rate = (68670.0 - fmin) / 68670.0
+    rows = {"contact_force_max": fmax, "contact_force_min": fmin, "unloading_rate": rate}
+    table = {r["metric"]: r for r in stats.metric_table(rows, unloading_limits=(0.1, 0.2))}
+    fm = table["contact_force_max"]
+    assert fm["mean"] == pytest.approx(fmax.mean(), rel=1e-14)
+    assert fm["boot_low"] < fm["mean"] < fm["boot_high"]
+    gev = stats.gev_fit(fmax)
+    assert fm["return_level_100"] == pytest.approx(gev["return_level_100"], rel=1e-12)
+    # GEV only for maxima: not for minima, nor for the unloading rate (an atom at 1).
+    assert "gev_c" not in table["contact_force_min"] and "gev_c" not in table["unloading_rate"]
+    red = stats.wheel_load_reduction_rate(fmax, fmin, n_boot=2000)
+    assert table["wheel_load_reduction_rate"]["mean"] == pytest.approx(red["rate"], rel=1e-14)
+    assert table["wheel_load_reduction_rate"]["ci_low"] == pytest.approx(red["ci_low"])
+    above = table["unloading_rate_above_0.1"]
+    assert above["mean"] == np.count_nonzero(rate > 0.1) / n
+    assert (above["ci_low"], above["ci_high"]) == stats.wilson_interval(
+        int(np.count_nonzero(rate > 0.1)), n
+    )
+    # Too few realisations for a GEV fit: no return levels rather than wild ones.
+    small = {r["metric"]: r for r in stats.metric_table({"contact_force_max": fmax[:20]})}
+    assert "return_level_100" not in small["contact_force_max"]

@@ -75,7 +75,9 @@ def wilson_interval(k: int, n: int, confidence: float = 0.95) -> tuple[float, fl
     den = 1 + z**2 / n
     centre = (p + z**2 / (2 * n)) / den
     half = z * np.sqrt(p * (1 - p) / n + z**2 / (4 * n**2)) / den
-    return float(max(centre - half, 0.0)), float(min(centre + half, 1.0))
+    low = 0.0 if k == 0 else max(centre - half, 0.0)
+    high = 1.0 if k == n else min(centre + half, 1.0)
+    return float(low), float(high)
 
 
 def exceedance(values, limits, confidence: float = 0.95) -> list[dict]:
@@ -96,7 +98,7 @@ def gev_fit(maxima, return_periods=(10, 100, 1000)) -> dict:
     one realisation in ``T`` on average (the ``1 - 1/T`` quantile)."""
     x = _values(maxima)
     c, loc, scale = st.genextreme.fit(x)
-    levels = {f"return_level_{T}": float(st.genextreme.ppf(1 - 1 / T, c, loc, scale))
+    levels = {f"return_level_{T:g}": float(st.genextreme.ppf(1 - 1 / T, c, loc, scale))
               for T in return_periods}  # fmt: skip
     return {"c": float(c), "loc": float(loc), "scale": float(scale), **levels}
 
@@ -114,3 +116,61 @@ def convergence_table(x, sizes=None, confidence: float = 0.95) -> list[dict]:
         s = summary(x[:n], confidence)
         rows.append({"n": n, "mean": s["mean"], "half_width": s["ci_high"] - s["mean"]})
     return rows
+
+
+def is_maximum(metric: str) -> bool:
+    """Whether a metric is a per-realisation maximum (GEV-fitted): ``*_max`` and
+    ``*_max_j``. The unloading rate is not: lift-off caps it at 1, an atom the continuous
+    GEV cannot fit (its exceedance fractions say more)."""
+    return metric.endswith("_max") or "_max_" in metric
+
+
+#: Fewest realisations for a GEV fit: with fewer, three parameters by maximum likelihood
+#: give return levels off by orders of magnitude (seen at 12 realisations).
+GEV_MIN_N = 50
+
+
+def metric_table(
+    rows: dict[str, np.ndarray],
+    confidence: float = 0.95,
+    n_boot: int = 2000,
+    unloading_limits=(0.6, 0.65, 0.8),
+    return_periods=(10, 100, 1000),
+) -> list[dict]:
+    """Every SPEC 7 statistic of one scenario, one dict per row of its summary.
+
+    ``rows`` maps metric name to its per-realisation values. Per metric: :func:`summary`
+    (t-interval ``ci_low``/``ci_high``), the bootstrap interval of the mean
+    (``boot_low``/``boot_high``) and, for maxima with at least ``GEV_MIN_N`` distinct
+    realisations, the GEV fit (``gev_c``, ``gev_loc``, ``gev_scale``,
+    ``return_level_T``). Then the wheel-load reduction rate (``mean`` = rate, bootstrap
+    interval) and, per limit, the fraction of realisations with unloading rate above it
+    (Wilson interval). With one realisation only ``n`` and ``mean`` are given.
+    """
+    out = []
+    for name, values in rows.items():
+        x = np.asarray(values, dtype=float)
+        if x.size < 2:
+            out.append({"metric": name, "n": x.size, "mean": float(x[0])})
+            continue
+        row = {"metric": name, **summary(x, confidence)}
+        row["boot_low"], row["boot_high"] = bootstrap_ci(x, confidence=confidence, n_boot=n_boot)
+        if is_maximum(name) and x.size >= GEV_MIN_N and np.ptp(x) > 0:
+            gev = gev_fit(x, return_periods)
+            row.update({"gev_c": gev.pop("c"), "gev_loc": gev.pop("loc"),
+                        "gev_scale": gev.pop("scale"), **gev})  # fmt: skip
+        out.append(row)
+    n = len(next(iter(rows.values()))) if rows else 0
+    if n >= 2 and {"contact_force_max", "contact_force_min"} <= rows.keys():
+        r = wheel_load_reduction_rate(
+            rows["contact_force_max"], rows["contact_force_min"], confidence, n_boot
+        )
+        out.append({"metric": "wheel_load_reduction_rate", "n": n, "mean": r["rate"],
+                    "ci_low": r["ci_low"], "ci_high": r["ci_high"],
+                    "boot_low": r["ci_low"], "boot_high": r["ci_high"]})  # fmt: skip
+    if n >= 1 and "unloading_rate" in rows:
+        for e in exceedance(rows["unloading_rate"], unloading_limits, confidence):
+            out.append({"metric": f"unloading_rate_above_{e['limit']:g}", "n": n,
+                        "mean": e["fraction"], "ci_low": e["ci_low"],
+                        "ci_high": e["ci_high"]})  # fmt: skip
+    return out

@@ -9,7 +9,9 @@ defaults:
 
 speed_kmh: 200.0          # train speed (km/h), > 0
 seed: 0                   # base seed: realisation i draws from (seed, i)
-n_realisations: 128       # realisations of the study (about 2 minutes on 2 cores)
+crn: true                 # common random numbers: realisation i has the same profile at every
+                          # grid point of a sweep; false: each point its own stream
+n_realisations: 512       # realisations of the study (about 5 minutes on 2 cores)
 engine: batched           # batched (Taichi, many realisations at once) | reference (scipy oracle)
 record: [0]               # realisations whose full time series are kept
 
@@ -18,3 +20,14 @@ simulation:
   travel: 150.0           # m recorded after the lead-in
   ramp: 10.0              # m over which the irregularity ramps in (raised cosine)
   x_start: 0.0            # ground position (m) of r = 0 at t = 0
+
+statistics:               # across realisations (SPEC 7); changing these never reruns a job
+  confidence: 0.95        # of every interval
+  bootstrap: 2000         # resamples of the bootstrap intervals
+  unloading_limits: [0.6, 0.65, 0.8]   # fraction of realisations with unloading rate above
+  return_periods: [10, 100, 1000]      # GEV return levels, in realisations
+
+hydra:
+  callbacks:
+    sweep_summary:        # after a multirun: sweep table, report and recording of all jobs
+      _target_: tmem.sweep.SweepSummary

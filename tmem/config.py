@@ -17,6 +17,7 @@ from omegaconf import MISSING, DictConfig, ListConfig
 
 from tmem import irregularity
 from tmem.errors import ConfigError
+from tmem.grid import stream_seed
 from tmem.model import Model
 from tmem.model.beam import Section
 from tmem.model.contact import TREADS, HertzContact, LinearContact
@@ -155,14 +156,26 @@ class SimulationConfig:
 
 
 @dataclass
+class StatisticsConfig:
+    """Across-realisation statistics (SPEC 7); they do not change the stored rows."""
+
+    confidence: float = 0.95
+    bootstrap: int = 2000
+    unloading_limits: list[float] = field(default_factory=lambda: [0.6, 0.65, 0.8])
+    return_periods: list[float] = field(default_factory=lambda: [10.0, 100.0, 1000.0])
+
+
+@dataclass
 class TmemConfig:
     track: TrackConfig = MISSING
     vehicle: Any = MISSING
     irregularity: Any = MISSING
     solver: SolverConfig = MISSING
     simulation: SimulationConfig = field(default_factory=SimulationConfig)
+    statistics: StatisticsConfig = field(default_factory=StatisticsConfig)
     speed_kmh: float = 200.0
     seed: int = 0
+    crn: bool = True
     n_realisations: int = 1
     engine: str = "batched"
     record: list[int] = field(default_factory=lambda: [0])
@@ -351,7 +364,29 @@ def build(cfg: DictConfig) -> tuple[Model, Plan]:
             raise ConfigError(f"solver.{key}", solver[key], f"must be >= {low}")
     choice(cfg, "solver.arch", ARCHS)
     choice(cfg, "solver.precision", PRECISIONS)
+    if cfg.seed < 0:
+        raise ConfigError("seed", cfg.seed, "must be >= 0")
+    check_statistics(cfg)
     return model, plan
+
+
+def check_statistics(cfg) -> None:
+    """Range checks of ``cfg.statistics``."""
+    s = cfg.statistics
+    if not 0.0 < s.confidence < 1.0:
+        raise ConfigError("statistics.confidence", s.confidence, "must be in (0, 1)")
+    if s.bootstrap < 100:
+        raise ConfigError("statistics.bootstrap", s.bootstrap, "must be >= 100 resamples")
+    for limit in s.unloading_limits:
+        if not 0.0 < limit <= 1.0:
+            raise ConfigError(
+                "statistics.unloading_limits", list(s.unloading_limits), "each in (0, 1]"
+            )
+    for period in s.return_periods:
+        if not period > 1.0:
+            raise ConfigError(
+                "statistics.return_periods", list(s.return_periods), "each > 1 (realisations)"
+            )
 
 
 def irregularity_profile(cfg, realisation: int, plan: Plan, model: Model):
@@ -362,4 +397,5 @@ def irregularity_profile(cfg, realisation: int, plan: Plan, model: Model):
     r = model.wheel_positions
     x0 = float(cfg.simulation.x_start) + r.min()
     length = r.max() - r.min() + plan.speed * plan.time(plan.n_steps) + 1.0
-    return irregularity.profiles(cfg, length, int(cfg.seed), [realisation], x0=x0)[0]
+    seed = stream_seed(cfg.seed, {}, cfg.crn)
+    return irregularity.profiles(cfg, length, seed, [realisation], x0=x0)[0]

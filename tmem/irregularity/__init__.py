@@ -8,6 +8,8 @@ positive) of the ground coordinate ``x`` (m).
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from tmem.errors import ConfigError
@@ -45,6 +47,8 @@ def source(cfg):
     if kind in ("tabulated", "measured"):
         if not irr.path:
             raise ConfigError("irregularity.path", irr.path, "a CSV file is required")
+        if not Path(irr.path).is_file():
+            raise ConfigError("irregularity.path", irr.path, "file not found")
         reader = TabulatedSpectrum if kind == "tabulated" else MeasuredProfile
         return reader.from_csv(irr.path)
     if irr.component not in COMPONENTS:

@@ -13,40 +13,33 @@ import sys
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
+from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.errors import HydraException
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 import tmem
 from tmem.config import register
 from tmem.errors import TmemError
+from tmem.grid import grid_point
+from tmem.report import console_table
 from tmem.study import run_study
 
 register()
 
 
-def report(summary) -> str:
-    """The summary as an aligned table: metric, mean and its 95 % interval."""
-    width = max(len(m) for m in summary["metric"])
-    lines = [f"{'metric':<{width}}  {'mean':>12}  95 % confidence interval"]
-    for row in summary.to_dict("records"):
-        ci = ""
-        if "ci_low" in row and row["ci_low"] == row["ci_low"]:  # not NaN
-            ci = f"[{row['ci_low']:.6g}, {row['ci_high']:.6g}]"
-        lines.append(f"{row['metric']:<{width}}  {row['mean']:>12.6g}  {ci}")
-    return "\n".join(lines)
-
-
 @hydra.main(config_path=str(tmem.CONFIG_DIR), config_name="config", version_base=None)
 def main(cfg: DictConfig) -> None:
-    run_dir = HydraConfig.get().runtime.output_dir
+    hc = HydraConfig.get()
+    run_dir = hc.runtime.output_dir
     try:
-        summary = run_study(cfg, run_dir)
+        point = grid_point(list(hc.overrides.task), cfg)
+        summary = run_study(cfg, run_dir, point)
     except TmemError as err:
         print(f"tmem: error: {err}", file=sys.stderr)
         sys.exit(2)
-    print(report(summary))
-    print(f"\n{cfg.n_realisations} realisations; results in {run_dir}")
+    print(console_table(summary))
+    print(f"\n{cfg.n_realisations} realisations; results in {run_dir} (report.md, recording.rrd)")
 
 
 def one_line(err: Exception) -> str:
@@ -60,16 +53,41 @@ def one_line(err: Exception) -> str:
     return re.sub(r"\s*full_key:.*", "", text)
 
 
+def valid_keys(text: str) -> str:
+    """For an unknown key in ``text`` (Hydra's message), the keys valid at its level."""
+    m = re.search(r"Could not override '([\w.]+)'", text)
+    if not m:
+        return ""
+    parent = m.group(1).rpartition(".")[0]
+    node = tmem.load_config([])
+    node = OmegaConf.select(node, parent) if parent else node
+    if not isinstance(node, DictConfig):
+        return ""
+    return f"; valid keys of {parent or 'the config'}: {', '.join(map(str, node.keys()))}"
+
+
+def first_point(argv: list[str]) -> list[str]:
+    """The config overrides of ``argv`` with each sweep (``a,b``, ``range()``...) reduced
+    to its first value: one grid point to check before a multirun starts."""
+    overrides = [a for a in argv if not a.startswith("-") and not a.startswith("hydra.")]
+    out = []
+    for text, o in zip(overrides, OverridesParser.create().parse_overrides(overrides)):
+        if o.is_sweep_override():
+            first = next(iter(o.sweep_string_iterator()))
+            text = f"{o.get_key_element()}={first}"
+        out.append(text)
+    return out
+
+
 def check_overrides(argv: list[str]) -> None:
     """Compose the config once before Hydra does, so that a bad override (unknown key,
-    wrong type, unknown group option) is reported in one line, exit status 2."""
-    if any(a in ("-m", "--multirun") for a in argv):
-        return
-    overrides = [a for a in argv if not a.startswith("-") and not a.startswith("hydra.")]
+    wrong type, unknown group option) is reported in one line, exit status 2. A multirun
+    is checked at the first value of each swept key."""
     try:
-        tmem.load_config(overrides)
+        tmem.load_config(first_point(argv))
     except (HydraException, OmegaConfBaseException) as err:
-        print(f"tmem: error: {one_line(err)}", file=sys.stderr)
+        text = one_line(err)
+        print(f"tmem: error: {text}{valid_keys(text)}", file=sys.stderr)
         sys.exit(2)
 
 

@@ -1,0 +1,90 @@
+"""Sweep aggregation: one table row per grid point, from the jobs' stores.
+
+A sweep directory (``hydra.sweep.dir``) holds one run directory per job. At the end of a
+multirun the :class:`SweepSummary` callback writes, next to the jobs::
+
+    sweep.parquet, sweep.csv   one row per grid point: job, grid coordinates, n, and every
+                               statistic of every metric as ``<metric>/<statistic>``
+    report.md, figures/        headline metrics against the grid, with intervals
+    sweep.rrd                  the same for the Rerun viewer
+
+``python -m tmem.summarise SWEEP_DIR`` rebuilds all of it (and each job's summary, report
+and recording) from the stores.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pandas as pd
+from hydra.experimental.callback import Callback
+from omegaconf import DictConfig
+
+from tmem.errors import TmemError
+from tmem.report import write_sweep_report
+from tmem.store import read_point
+from tmem.viz.recording import write_sweep_recording
+
+#: Statistics of a job summary copied into the sweep table.
+SKIP = ("metric",)
+
+
+def job_dirs(sweep_dir) -> list[Path]:
+    """The run directories of a sweep's jobs, in job order."""
+    found = [
+        p.parent for p in Path(sweep_dir).glob("*/config.yaml") if (p.parent / "batches").is_dir()
+    ]
+    return sorted(
+        found, key=lambda p: (not p.name.isdigit(), int(p.name) if p.name.isdigit() else 0, p.name)
+    )
+
+
+def sweep_table(sweep_dir, rebuild: bool = False) -> tuple[pd.DataFrame, list[str]]:
+    """``(table, grid coordinate names)`` of the jobs under ``sweep_dir``. ``rebuild``
+    recomputes each job's summary from its batches first."""
+    from tmem.study import finish
+
+    jobs = job_dirs(sweep_dir)
+    if not jobs:
+        raise TmemError(f"{sweep_dir}: no job run directories (*/config.yaml) found")
+    rows, params = [], []
+    for job in jobs:
+        point = read_point(job)
+        params += [k for k in point if k not in params]
+        path = job / "summary.parquet"
+        if rebuild or not path.exists():
+            summary = finish(job)
+        else:
+            summary = pd.read_parquet(path)
+        row = {"job": job.name, **point}
+        for rec in summary.to_dict("records"):
+            row.update({f"{rec['metric']}/{k}": v for k, v in rec.items() if k not in SKIP})
+        row["n"] = int(summary["n"].max())
+        rows.append(row)
+    table = pd.DataFrame(rows)
+    first = ["job", *params, "n"]
+    return table[first + [c for c in table.columns if c not in first]], params
+
+
+def write_sweep(sweep_dir, rebuild: bool = False) -> pd.DataFrame:
+    """Write the sweep table, report and recording in ``sweep_dir``; returns the table."""
+    sweep_dir = Path(sweep_dir)
+    table, params = sweep_table(sweep_dir, rebuild)
+    for name, write in (("sweep.parquet", lambda p: table.to_parquet(p, index=False)),
+                        ("sweep.csv", lambda p: table.to_csv(p, index=False))):  # fmt: skip
+        tmp = sweep_dir / f".{name}.tmp-{os.getpid()}"
+        write(tmp)
+        os.replace(tmp, sweep_dir / name)
+    write_sweep_report(sweep_dir, table, params)
+    write_sweep_recording(sweep_dir, table, params)
+    return table
+
+
+class SweepSummary(Callback):
+    """Hydra callback: aggregate the jobs when a multirun ends."""
+
+    def on_multirun_end(self, config: DictConfig, **kwargs) -> None:
+        sweep_dir = config.hydra.sweep.dir
+        table = write_sweep(sweep_dir)
+        print(f"tmem: sweep of {len(table)} grid points summarised in {sweep_dir}/sweep.csv")

@@ -1,0 +1,1 @@
+"""Visualisation: Rerun recordings of studies and sweeps."""

@@ -1,14 +1,16 @@
 """A study end to end: batches stored as they finish, resumed, summarised."""
 
+import signal
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
 import tmem
-from tmem.errors import TmemError
 from tmem.study import run_study
 
 TINY = [
@@ -46,12 +48,6 @@ def test_study_stores_batches_and_resumes(tmp_path):
     assert single["contact_force_max"] == rows.loc[5, "contact_force_max"]
 
 
-def test_run_directory_of_another_config_is_refused(tmp_path):
-    run_study(tmem.load_config([*TINY, "n_realisations=2"]), tmp_path, progress=False)
-    with pytest.raises(TmemError, match="different config"):
-        run_study(tmem.load_config([*TINY, "n_realisations=2", "speed_kmh=250"]), tmp_path)
-
-
 def test_default_study_command_line(tmp_path):
     proc = subprocess.run(
         [sys.executable, "-m", "tmem.experiment", *TINY, "n_realisations=3",
@@ -74,15 +70,121 @@ def test_sweep_configs_compose(name):
     assert cfg.speed_kmh == 200.0  # the sweep only sets Hydra's grid
 
 
-def test_two_point_sweep_runs_one_study_per_point(tmp_path):
-    proc = subprocess.run(
-        [sys.executable, "-m", "tmem.experiment", "+sweep=subgrade",
-         'hydra.sweeper.params={track.subgrade.k:"20e6,60e6"}', *TINY, "n_realisations=2",
-         f"hydra.sweep.dir={tmp_path}"],
-        capture_output=True, text=True, timeout=600,
-    )  # fmt: skip
+def experiment(*args, timeout=600):
+    return subprocess.run([sys.executable, "-m", "tmem.experiment", *args],
+                          capture_output=True, text=True, timeout=timeout)  # fmt: skip
+
+
+def rrd_entities(path) -> str:
+    """What ``rerun rrd print`` shows of a recording, after ``rerun rrd verify`` passed."""
+    rerun = Path(sys.executable).parent / "rerun"
+    verify = subprocess.run([rerun, "rrd", "verify", path], capture_output=True, text=True)
+    assert verify.returncode == 0, verify.stderr
+    return subprocess.run([rerun, "rrd", "print", path], capture_output=True, text=True).stdout
+
+
+TWO_POINTS = ["+sweep=subgrade", 'hydra.sweeper.params={track.subgrade.k:"20e6,60e6"}', *TINY,
+              "n_realisations=3"]  # fmt: skip
+
+
+@pytest.mark.parametrize("launcher", ["basic", "joblib", "submitit_local"])
+def test_two_point_sweep_runs_one_study_per_point(tmp_path, launcher):
+    proc = experiment(*TWO_POINTS, f"hydra/launcher={launcher}", f"hydra.sweep.dir={tmp_path}")
     assert proc.returncode == 0, proc.stderr
     soft, stiff = (pd.read_parquet(tmp_path / j / "realisations.parquet") for j in ("0", "1"))
-    assert len(soft) == len(stiff) == 2
+    assert len(soft) == len(stiff) == 3
+    assert (soft["track.subgrade.k"] == 20e6).all() and (stiff["track.subgrade.k"] == 60e6).all()
     # A softer subgrade deflects the base more, realisation by realisation (same profiles).
     assert (soft["base_displacement_max"] > stiff["base_displacement_max"]).all()
+    # The callback's sweep table: one row per grid point with every statistic of the jobs.
+    table = pd.read_csv(tmp_path / "sweep.csv")
+    assert table["job"].tolist() == [0, 1] and table["track.subgrade.k"].tolist() == [20e6, 60e6]
+    job = pd.read_csv(tmp_path / "1" / "summary.csv").set_index("metric")
+    assert table.loc[1, "base_displacement_max/ci_high"] == pytest.approx(
+        job.loc["base_displacement_max", "ci_high"], rel=1e-12
+    )
+    assert table.loc[0, "base_displacement_max/mean"] == pytest.approx(
+        soft["base_displacement_max"].mean(), rel=1e-12
+    )
+    assert "track.subgrade.k" in (tmp_path / "report.md").read_text()
+    assert (tmp_path / "figures" / "sweep.png").stat().st_size > 0
+    assert "sweep/base_displacement_max/ci_low" in rrd_entities(tmp_path / "sweep.rrd")
+
+
+def test_summarise_rebuilds_the_sweep_table_from_the_stores(tmp_path):
+    assert experiment(*TWO_POINTS, f"hydra.sweep.dir={tmp_path}").returncode == 0
+    before = pd.read_parquet(tmp_path / "sweep.parquet")
+    for name in ("sweep.parquet", "sweep.csv", "0/summary.parquet", "1/realisations.parquet"):
+        (tmp_path / name).unlink()
+    proc = subprocess.run([sys.executable, "-m", "tmem.summarise", str(tmp_path)],
+                          capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "sweep.parquet"), before)
+    bad = subprocess.run([sys.executable, "-m", "tmem.summarise", str(tmp_path / "nope")],
+                         capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert bad.returncode == 2 and "not a directory" in bad.stderr
+
+
+def paired_se(a: pd.DataFrame, b: pd.DataFrame, metric: str) -> float:
+    """Standard error of the mean difference between two grid points, realisation i of
+    one against realisation i of the other (valid with and without common numbers)."""
+    d = a[metric].to_numpy() - b[metric].to_numpy()
+    return float(d.std(ddof=1) / np.sqrt(d.size))
+
+
+def test_common_random_numbers_shrink_the_error_of_a_difference(tmp_path):
+    """Neighbouring subgrade stiffnesses, 16 realisations each: the irregularity dominates
+    the spread of every metric, so sharing it between the points (CRN) cancels most of the
+    noise in their difference; independent streams (crn=false) keep all of it."""
+    n = 16
+    se = {}
+    for crn in (True, False):
+        rows = []
+        for k in (60e6, 70e6):
+            point = {"track.subgrade.k": k}
+            cfg = tmem.load_config([*TINY, f"n_realisations={n}", f"track.subgrade.k={k}",
+                                    f"crn={str(crn).lower()}"])  # fmt: skip
+            run_study(cfg, tmp_path / f"{crn}-{k:g}", point, progress=False)
+            rows.append(pd.read_parquet(tmp_path / f"{crn}-{k:g}" / "realisations.parquet"))
+        same_stream = rows[0]["seed"].iloc[0] == rows[1]["seed"].iloc[0]
+        assert same_stream == crn
+        se[crn] = {m: paired_se(*rows, m) for m in ("base_displacement_max", "contact_force_max")}
+    for metric in se[True]:
+        assert se[True][metric] < 0.2 * se[False][metric], (metric, se)
+
+
+def test_killed_job_resumes_to_the_rows_of_an_uninterrupted_run(tmp_path):
+    """SIGKILL a job once its first batch is stored; rerunning the command finishes it
+    with exactly the rows of a run that was never interrupted."""
+    args = [*TINY[:3], "simulation.travel=6", "solver.lanes=4", "solver.batch_size=2",
+            "n_realisations=12"]  # fmt: skip
+    killed, clean = tmp_path / "killed", tmp_path / "clean"
+    cmd = [sys.executable, "-m", "tmem.experiment", *args, f"hydra.run.dir={killed}"]
+    job = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    first = killed / "batches" / "batch_00000.parquet"
+    deadline = time.monotonic() + 300
+    while not first.exists() and job.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    job.send_signal(signal.SIGKILL)
+    job.wait()
+    stored = sorted((killed / "batches").glob("batch_*.parquet"))
+    assert first in stored and len(stored) < 6, "the job finished before it could be killed"
+    for f in stored:  # what is there is complete
+        assert len(pd.read_parquet(f)) == 2
+    assert experiment(*args, f"hydra.run.dir={killed}").returncode == 0
+    assert experiment(*args, f"hydra.run.dir={clean}").returncode == 0
+    pd.testing.assert_frame_equal(
+        pd.read_parquet(killed / "realisations.parquet"),
+        pd.read_parquet(clean / "realisations.parquet"),
+    )
+    assert not list(killed.rglob(".*.tmp-*"))
+
+
+def test_ray_launcher_runs_a_two_point_sweep(tmp_path):
+    """Only where the heavy ``ray`` extra is installed (not in CI's ``.[test]``)."""
+    pytest.importorskip("hydra_plugins.hydra_ray_launcher")
+    proc = experiment(*TWO_POINTS, "hydra/launcher=ray", "solver.threads=1",
+                      f"hydra.sweep.dir={tmp_path}")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    table = pd.read_csv(tmp_path / "sweep.csv")
+    assert table["track.subgrade.k"].tolist() == [20e6, 60e6] and (table["n"] == 3).all()

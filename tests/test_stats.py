@@ -55,8 +55,10 @@ def test_exceedance_counts_strictly_above():
     assert [o["fraction"] for o in out] == [0.6, 0.4, 0.2]
 
 
-def test_gev_fit_recovers_return_levels():
-    c, loc, scale = -0.1, 80e3, 3e3
+@pytest.mark.parametrize("c, loc, scale", [(-0.1, 80e3, 3e3), (0.07, 78e3, 770.0)])
+def test_gev_fit_recovers_return_levels(c, loc, scale):
+    """The second case is the default study's maximum contact force (loc/scale ~ 100),
+    where a fit on the raw values failed (return level 6.6e10 N)."""
     x = st.genextreme.rvs(c, loc, scale, size=4000, random_state=2)
     fit = stats.gev_fit(x, return_periods=(10, 100))
     for T in (10, 100):

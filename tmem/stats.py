@@ -95,9 +95,23 @@ def exceedance(values, limits, confidence: float = 0.95) -> list[dict]:
 def gev_fit(maxima, return_periods=(10, 100, 1000)) -> dict:
     """GEV fit (maximum likelihood, ``scipy.stats.genextreme``: shape ``c``, SciPy's sign
     convention) of per-realisation maxima and the return levels: the value exceeded by
-    one realisation in ``T`` on average (the ``1 - 1/T`` quantile)."""
+    one realisation in ``T`` on average (the ``1 - 1/T`` quantile).
+
+    The fit runs on the standardised maxima ``z = (x - mean) / std`` from two starts,
+    SciPy's own and the Gumbel moment estimate (``c = 0``, ``scale = sqrt(6) / pi``), and
+    keeps the likelier: on raw contact forces (78 kN +- 0.8 kN) SciPy stopped at
+    ``c = -5`` (a 100-realisation return level of 6.6e10 N), and on standardised ones its
+    own start can stall at ``loc = 0``."""
     x = _values(maxima)
-    c, loc, scale = st.genextreme.fit(x)
+    mean, std = x.mean(), x.std()
+    if std == 0:
+        raise ValueError("maxima are all equal: no GEV fit")
+    z = (x - mean) / std
+    gumbel = np.sqrt(6.0) / np.pi
+    starts = [st.genextreme.fit(z),
+              st.genextreme.fit(z, 0.0, loc=-np.euler_gamma * gumbel, scale=gumbel)]  # fmt: skip
+    c, loc, scale = max(starts, key=lambda p: st.genextreme.logpdf(z, *p).sum())
+    loc, scale = mean + std * loc, std * scale
     levels = {f"return_level_{T:g}": float(st.genextreme.ppf(1 - 1 / T, c, loc, scale))
               for T in return_periods}  # fmt: skip
     return {"c": float(c), "loc": float(loc), "scale": float(scale), **levels}

@@ -38,7 +38,7 @@ def main(cfg: DictConfig) -> None:
     except TmemError as err:
         print(f"tmem: error: {err}", file=sys.stderr)
         sys.exit(2)
-    print(console_table(summary))
+    print(console_table(summary, cfg.statistics.confidence))
     print(f"\n{cfg.n_realisations} realisations; results in {run_dir} (report.md, recording.rrd)")
 
 

@@ -78,15 +78,15 @@ def _label(metric: str) -> str:
     return f"{metric} ({HEADLINE[metric][1]})"
 
 
-def console_table(summary: pd.DataFrame) -> str:
+def console_table(summary: pd.DataFrame, confidence: float = 0.95) -> str:
     """The headline metrics and scenario statistics as an aligned text table: mean and
-    confidence interval (all statistics are in ``summary.csv``)."""
+    ``confidence`` interval (all statistics are in ``summary.csv``)."""
     keep = set(HEADLINE) | {
         m for m in summary["metric"] if m.startswith(("wheel_load", "unloading_rate_above"))
     }
     rows = [r for r in summary.to_dict("records") if r["metric"] in keep]
     width = max(len(r["metric"]) for r in rows)
-    lines = [f"{'metric':<{width}}  {'mean':>12}  95 % confidence interval"]
+    lines = [f"{'metric':<{width}}  {'mean':>12}  {100 * confidence:g} % confidence interval"]
     for row in rows:
         ci = ""
         if row.get("ci_low") == row.get("ci_low") and "ci_low" in row:  # present, not NaN

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from tmem.errors import TmemError
 from tmem.report import console_table
+from tmem.store import read_config
 from tmem.study import finish
 from tmem.sweep import job_dirs, write_sweep
 
@@ -21,7 +22,8 @@ def summarise(run_dir) -> str:
         raise TmemError(f"RUN_DIR={str(run_dir)!r}: not a directory")
     if (run_dir / "config.yaml").exists() and (run_dir / "batches").is_dir():
         summary = finish(run_dir)
-        return f"{console_table(summary)}\n\nrebuilt {run_dir}/summary.csv and report.md"
+        table = console_table(summary, read_config(run_dir).statistics.confidence)
+        return f"{table}\n\nrebuilt {run_dir}/summary.csv and report.md"
     if job_dirs(run_dir):
         table = write_sweep(run_dir, rebuild=True)
         return f"rebuilt {run_dir}/sweep.csv from {len(table)} jobs, and report.md"

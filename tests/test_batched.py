@@ -16,7 +16,6 @@ from tmem.solve.reference import ReferenceEngine
 
 SHORT = ["simulation.lead_in=1", "simulation.travel=2", "simulation.ramp=0.5"]
 LANES = 4  # small blocks compile fast; the arithmetic per lane is the same for any width
-ACC_SCALE = 68670.0 / 20000.0  # m/s^2: one static wheel load on the CRH3 half car body
 
 
 def engine_for(model, plan, profile, **kw):
@@ -83,13 +82,10 @@ def test_batched_agrees_with_reference(case):
     assert np.max(np.abs(got.rail_under_wheel - ref.rail_under_wheel)) < 1e-8 * scale
     assert set(out.metrics[0]) == set(ref.metrics)
     for key, value in ref.metrics.items():
-        # 1e-9 relative (issue). Not met by the car-body acceleration, a small difference
-        # of suspension forces whose engine-to-engine difference is set in absolute terms
-        # by the solvers' round-off (seen 2e-11 m/s^2 here, 2e-9 relative; 2e-8 over a
-        # 30 m run). It is held to 1e-9 of the acceleration one wheel load gives the car
-        # body, and the gap is stated in the README.
-        floor = 1e-9 * ACC_SCALE if key.startswith("carbody_acc") else 1e-300
-        assert out.metrics[0][key] == pytest.approx(value, rel=1e-9, abs=floor), key
+        # 1e-9 relative (issue); every metric, the car-body acceleration included (seen
+        # below 1e-10 over 30 m since both engines integrate the deviation from statics:
+        # experiments/agreement).
+        assert out.metrics[0][key] == pytest.approx(value, rel=1e-9, abs=1e-300), key
     if case == "crh3-lift-off":
         assert ref.metrics["unloaded_steps"] > 0
         assert out.metrics[0]["unloaded_steps"] == ref.metrics["unloaded_steps"]

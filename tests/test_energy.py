@@ -7,7 +7,6 @@ from tmem.config import track_params, vehicle
 from tmem.model import Model
 from tmem.model.contact import LinearContact
 from tmem.model.track import Support, Track, build_mesh
-from tmem.solve.equilibrium import static_equilibrium
 from tmem.solve.plan import Plan
 from tmem.solve.reference import ReferenceEngine
 
@@ -50,21 +49,22 @@ def test_free_vibration_conserves_energy():
     engine = ReferenceEngine(model, plan)
     _, K = model.CK(0.0)
     assert abs(K - K.T).max() < 1e-6 * abs(K).max()  # V = 0: no convective terms
-    Z, _ = static_equilibrium(model)
+    Z0 = engine.Z0
+    u = np.zeros_like(Z0)  # the engine's state: deviation from static equilibrium
     rng = np.random.default_rng(1)
     # Kick every DOF: a broadband free vibration (about 0.2 mm/s on the track, 5 mm/s on
     # the vehicle), small enough that no wheel lifts off.
     Vel = 2e-4 * rng.standard_normal(model.n_dof)
     Vel[model.n_track :] *= 25
-    Acc = np.zeros_like(Z)  # consistent: static equilibrium and no damping
+    Acc = np.zeros_like(u)  # consistent: static equilibrium and no damping
     z = np.zeros(model.n_wheels)
-    e0 = energy(model, K, Z, Vel)
+    e0 = energy(model, K, Z0, Vel)
     kinetic0 = 0.5 * Vel @ (model.M @ Vel)
     drift = 0.0
     for n in range(1, plan.n_steps + 1):
-        Z, Vel, Acc, F = engine.step(n, Z, Vel, Acc, z)
+        u, Vel, Acc, F = engine.step(n, u, Vel, Acc, z)
         assert F.min() > 0
-        drift = max(drift, abs(energy(model, K, Z, Vel) - e0))
+        drift = max(drift, abs(energy(model, K, Z0 + u, Vel) - e0))
     # Trapezoidal rule on a linear system: E is an exact invariant; what remains is
     # round-off of the sparse solves accumulated over 1e4 steps (seen: 1.6e-13 |E|,
     # 4e-10 of the initial kinetic energy). Any algorithmic dissipation or gain would

@@ -136,12 +136,16 @@ class BatchedEngine:
         # The state is the deviation from static equilibrium, u = Z - Z0: the solves then
         # carry round-off relative to the dynamic response, not to the static deflection
         # (and the vehicle's static suspension deflection drops out of the contact).
+        # The static load out of balance in phase q, f - K_q Z0, is taken as
+        # B F0 + (K_0 - K_q) Z0 (docs/model.md): K_0 - K_q holds only the moved pads, so
+        # no product of the full stiffness with Z0 (~1e8 N on a rail DOF) leaves its
+        # round-off behind as a spurious load.
         self.Z0, self.F0 = static_equilibrium(model)
         z0_l = self.Z0[:n]
-        self.g_l = np.stack([model.f_static[:n] - band_matvec(b[2], z0_l) for b in bands])
+        bf0 = model.B @ self.F0
+        self.g_l = np.stack([bf0[:n] + band_matvec(bands[0][2] - b[2], z0_l) for b in bands])
         if nw:
-            z0_u = self.Z0[n:]
-            self.g_u = v.gravity - v.K @ z0_u
+            self.g_u = bf0[n:]
             self.delta0 = model.compression(self.Z0, np.zeros(nw))
 
     def _allocate(self):

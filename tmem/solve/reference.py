@@ -5,6 +5,12 @@ sparse system per Newton iteration. The Jacobian ``J = A_q + B diag(k_t) B^T`` (
 effective matrix of pad phase ``q``, ``k_t`` the contact tangents) is solved exactly with
 the phase's cached sparse LU of ``A_q`` and the Woodbury identity on the rank-``n_wheels``
 contact term, so every iteration is a true full-system Newton step.
+
+The state integrated is the deviation ``u = Z - Z0`` from static equilibrium ``Z0``
+(``Z = Z0 + u`` is what is reported): Newmark's right-hand side then carries
+``a0 M u`` instead of ``a0 M Z``, whose round-off on the car body's static suspension
+deflection (``a0 m_v Z0`` ~ 1e11 N against dynamic forces of ~1e3 N) otherwise sets a
+noise floor of ~1e-8 on the car-body acceleration (``experiments/agreement``).
 """
 
 from __future__ import annotations
@@ -36,65 +42,74 @@ class ReferenceEngine:
         self.newton_tol, self.max_iter = newton_tol, max_iter
         self.phases = PhaseMatrices(model, plan)
         self._factors: dict[int, tuple] = {}
+        self.Z0, self.F0 = static_equilibrium(model)
+        self.delta0 = model.compression(self.Z0, 0.0) if model.n_wheels else np.zeros(0)
 
     def factor(self, phase: int):
-        """``(C, A, lu(A), Y = A^-1 B, B^T Y)`` of one pad phase, built once."""
+        """``(C, A, lu(A), Y = A^-1 B, B^T Y, g)`` of one pad phase, built once; ``g`` is
+        the static load out of balance in the phase, ``f - K_q Z0``, taken as
+        ``B F0 + (K_0 - K_q) Z0`` (``K_0 Z0 + B F0 = f``; ``K_0 - K_q`` holds only the
+        moved pads, so no round-off of ``K Z0`` is left behind as a spurious load)."""
         if phase not in self._factors:
             c, a = self.phases.get(phase)
             lu = spla.splu(a)
             B = self.model.B.toarray()
             Y = lu.solve(B) if B.shape[1] else B
-            self._factors[phase] = (c, a, lu, Y, B.T @ Y)
+            k0, k = self.model.CK(0.0)[1], self.model.CK(self.plan.time(phase))[1]
+            g = B @ self.F0 + (k0 - k) @ self.Z0
+            self._factors[phase] = (c, a, lu, Y, B.T @ Y, g)
         return self._factors[phase]
 
-    def newton(self, phase: int, rhs: np.ndarray, Z: np.ndarray, z: np.ndarray):
-        """Solve ``A Z - rhs + B F(delta(Z)) = 0`` from the guess ``Z``; returns ``(Z, F)``."""
-        _, a, lu, Y, BtY = self.factor(phase)
+    def newton(self, phase: int, rhs: np.ndarray, u: np.ndarray, z: np.ndarray):
+        """Solve ``A u - rhs + B F(delta0 + delta(u)) = 0`` from the guess ``u`` (deviation
+        from statics); returns ``(u, F)``."""
+        _, a, lu, Y, BtY, _ = self.factor(phase)
         model = self.model
         if model.n_wheels == 0:
             return lu.solve(rhs), np.zeros(0)
         contact, B = model.contact, model.B
-        F = contact.force(model.compression(Z, z))
+        F = contact.force(self.delta0 + model.compression(u, z))
         for _ in range(self.max_iter):
-            residual = a @ Z - rhs + B @ F
-            kt = contact.stiffness(model.compression(Z, z))
+            residual = a @ u - rhs + B @ F
+            kt = contact.stiffness(self.delta0 + model.compression(u, z))
             x = lu.solve(residual)
             S = np.eye(len(kt)) + kt[:, None] * BtY
             x -= Y @ np.linalg.solve(S, kt * (B.T @ x))
-            Z = Z - x
-            F_new = contact.force(model.compression(Z, z))
+            u = u - x
+            F_new = contact.force(self.delta0 + model.compression(u, z))
             change = np.max(np.abs(F_new - F)) / max(np.max(np.abs(F_new)), 1.0)
             F = F_new
             if change < self.newton_tol:
-                return Z, F
+                return u, F
         raise ConvergenceError(
             f"Newton did not converge in {self.max_iter} iterations (phase {phase})"
         )
 
-    def step(self, n: int, Z: np.ndarray, Vel: np.ndarray, Acc: np.ndarray, z: np.ndarray):
-        """One Newmark step to ``t_n`` from the state at ``t_(n-1)``; ``z`` (m) is the
-        ramped irregularity under each wheel at ``t_n``. Returns ``(Z, Vel, Acc, F)``."""
+    def step(self, n: int, u: np.ndarray, Vel: np.ndarray, Acc: np.ndarray, z: np.ndarray):
+        """One Newmark step to ``t_n`` from the state at ``t_(n-1)`` (``u = Z - Z0``); ``z``
+        (m) is the ramped irregularity under each wheel at ``t_n``. Returns
+        ``(u, Vel, Acc, F)``."""
         plan = self.plan
         dt, a0, a1 = plan.dt, plan.a0, plan.a1
         a2 = 1.0 / (NEWMARK_BETA * dt)
         phase = plan.phase(n)
-        c = self.factor(phase)[0]
-        rhs = self.model.f_static + self.phases.M @ (a0 * Z + a2 * Vel + Acc) + c @ (a1 * Z + Vel)
-        guess = Z + dt * Vel + 0.25 * dt**2 * Acc
-        Z_new, F = self.newton(phase, rhs, guess, z)
-        Acc_new = a0 * (Z_new - Z) - a2 * Vel - Acc
-        Vel_new = a1 * (Z_new - Z) - Vel
-        return Z_new, Vel_new, Acc_new, F
+        c, g = self.factor(phase)[0], self.factor(phase)[5]
+        rhs = g + self.phases.M @ (a0 * u + a2 * Vel + Acc) + c @ (a1 * u + Vel)
+        guess = u + dt * Vel + 0.25 * dt**2 * Acc
+        u_new, F = self.newton(phase, rhs, guess, z)
+        Acc_new = a0 * (u_new - u) - a2 * Vel - Acc
+        Vel_new = a1 * (u_new - u) - Vel
+        return u_new, Vel_new, Acc_new, F
 
     def run(self, irregularity: Profile | None = None, x_start: float = 0.0) -> Result:
         """Integrate from static equilibrium; ``irregularity(x)`` gives ``z`` (m) at ground
         positions ``x`` (m). Returns the recorded window and the metrics."""
         model, plan = self.model, self.plan
         track = model.track
-        Z, F = static_equilibrium(model)
-        F_static = F.copy()
-        Vel = np.zeros_like(Z)
-        Acc = np.zeros_like(Z)
+        Z0, F_static = self.Z0, self.F0
+        u = np.zeros_like(Z0)
+        Vel = np.zeros_like(Z0)
+        Acc = np.zeros_like(Z0)
         r_w = model.wheel_positions
         layer_dofs = [track.layer_dofs(i) for i in range(len(LAYERS))]
         steps = np.arange(1, plan.n_steps + 1)
@@ -109,7 +124,8 @@ class ReferenceEngine:
                 z = plan.ramp_weight(t) * irregularity(x_start + r_w + plan.speed * t)
             else:
                 z = np.zeros(model.n_wheels)
-            Z, Vel, Acc, F = self.step(n, Z, Vel, Acc, z)
+            u, Vel, Acc, F = self.step(n, u, Vel, Acc, z)
+            Z = Z0 + u
             if i_rec < n_rec and recorded[i_rec] == n:
                 layer_min = np.array([Z[d].min() for d in layer_dofs])
                 acc.update(layer_min, F, carbody_acceleration(model, Z, Vel))
@@ -119,6 +135,7 @@ class ReferenceEngine:
                     series["wheel"][i_rec] = Z[model.wheel_dofs]
                     series["z"][i_rec] = z
                 i_rec += 1
+        Z = Z0 + u
         final = {
             name: track.layer_deflection(Z[: model.n_track], i) for i, name in enumerate(LAYERS)
         }

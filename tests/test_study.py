@@ -11,6 +11,7 @@ import pandas as pd
 import pytest
 
 import tmem
+from tmem.grid import grid_point, stream_seed
 from tmem.study import run_study
 
 TINY = [
@@ -48,28 +49,6 @@ def test_study_stores_batches_and_resumes(tmp_path):
     assert single["contact_force_max"] == rows.loc[5, "contact_force_max"]
 
 
-def test_default_study_command_line(tmp_path):
-    proc = subprocess.run(
-        [sys.executable, "-m", "tmem.experiment", *TINY, "n_realisations=3",
-         f"hydra.run.dir={tmp_path}"],
-        capture_output=True, text=True, timeout=600,
-    )  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
-    assert "contact_force_max" in proc.stdout and "95 % confidence interval" in proc.stdout
-    rows = pd.read_parquet(tmp_path / "realisations.parquet")
-    assert len(rows) == 3 and np.isfinite(rows["unloading_rate"]).all()
-
-
-SWEEPS = ["subgrade", "subgrade_damping", "pad_stiffness", "pad_damping", "mortar_stiffness",
-          "mortar_damping", "speed", "percentile", "spectrum"]  # fmt: skip
-
-
-@pytest.mark.parametrize("name", SWEEPS)
-def test_sweep_configs_compose(name):
-    cfg = tmem.load_config([f"+sweep={name}"])
-    assert cfg.speed_kmh == 200.0  # the sweep only sets Hydra's grid
-
-
 def experiment(*args, timeout=600):
     return subprocess.run([sys.executable, "-m", "tmem.experiment", *args],
                           capture_output=True, text=True, timeout=timeout)  # fmt: skip
@@ -81,6 +60,60 @@ def rrd_entities(path) -> str:
     verify = subprocess.run([rerun, "rrd", "verify", path], capture_output=True, text=True)
     assert verify.returncode == 0, verify.stderr
     return subprocess.run([rerun, "rrd", "print", path], capture_output=True, text=True).stdout
+
+
+def test_default_study_command_line(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "tmem.experiment", *TINY, "n_realisations=3",
+         f"hydra.run.dir={tmp_path}"],
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "contact_force_max" in proc.stdout and "95 % confidence interval" in proc.stdout
+    rows = pd.read_parquet(tmp_path / "realisations.parquet")
+    assert len(rows) == 3 and np.isfinite(rows["unloading_rate"]).all()
+    summary = pd.read_csv(tmp_path / "summary.csv").set_index("metric")
+    assert summary.loc["rail_displacement_max", "mean"] == pytest.approx(
+        rows["rail_displacement_max"].mean(), rel=1e-12
+    )
+    assert "wheel_load_reduction_rate" in summary.index
+    report = (tmp_path / "report.md").read_text()
+    assert "## Metrics" in report and "figures/histograms.png" in report
+    assert all((tmp_path / "figures" / f).stat().st_size > 0
+               for f in ("histograms.png", "convergence.png", "realisation_00000.png"))  # fmt: skip
+    record = pd.read_parquet(tmp_path / "records" / "realisation_00000.parquet")
+    assert list(record.columns[:3]) == ["t", "contact_force_1", "contact_force_2"]
+    entities = rrd_entities(tmp_path / "recording.rrd")
+    for path in ("records/0/contact_force/wheel_1", "metrics/contact_force_max",
+                 "running/contact_force_max/ci_high"):  # fmt: skip
+        assert path in entities
+
+
+def test_grid_point_is_the_physical_overrides():
+    cfg = tmem.load_config(
+        ["track.subgrade.k=2e7", "irregularity=german_low", "solver.dt_max=1e-4"]
+    )
+    overrides = ["track.subgrade.k=2e7", "irregularity=german_low", "+sweep=subgrade",
+                 "n_realisations=8", "seed=3", "solver.lanes=4", "solver.dt_max=1e-4",
+                 "hydra.sweep.dir=x"]  # fmt: skip
+    point = grid_point(overrides, cfg)
+    assert point == {"track.subgrade.k": 2e7, "irregularity": "german_low",
+                     "solver.dt_max": 1e-4}  # fmt: skip
+    # Independent streams: a seed per point, reproducible, distinct between points.
+    assert stream_seed(3, point, crn=True) == 3
+    other = {**point, "track.subgrade.k": 4e7}
+    assert stream_seed(3, point, False) == stream_seed(3, dict(point), False)
+    assert stream_seed(3, point, False) != stream_seed(3, other, False)
+
+
+SWEEPS = ["subgrade", "subgrade_damping", "pad_stiffness", "pad_damping", "mortar_stiffness",
+          "mortar_damping", "speed", "percentile", "spectrum"]  # fmt: skip
+
+
+@pytest.mark.parametrize("name", SWEEPS)
+def test_sweep_configs_compose(name):
+    cfg = tmem.load_config([f"+sweep={name}"])
+    assert cfg.speed_kmh == 200.0  # the sweep only sets Hydra's grid
 
 
 TWO_POINTS = ["+sweep=subgrade", 'hydra.sweeper.params={track.subgrade.k:"20e6,60e6"}', *TINY,

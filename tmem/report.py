@@ -9,7 +9,6 @@ each headline metric against the grid with its confidence interval.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import matplotlib
@@ -22,6 +21,7 @@ from omegaconf import DictConfig  # noqa: E402
 from scipy import stats as st  # noqa: E402
 
 from tmem import stats  # noqa: E402
+from tmem.store import atomic_write  # noqa: E402
 
 #: Headline metrics: name -> (display scale, unit).
 HEADLINE = {
@@ -51,16 +51,12 @@ def _cell(value) -> str:
 
 def _save(fig, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.tmp-{os.getpid()}{path.suffix}")
-    fig.savefig(tmp, dpi=110, bbox_inches="tight")
+    atomic_write(path, lambda p: fig.savefig(p, dpi=110, bbox_inches="tight"))
     plt.close(fig)
-    os.replace(tmp, path)
 
 
 def _write(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    atomic_write(path, lambda p: p.write_text(text))
 
 
 def _grid(n: int):

@@ -33,8 +33,12 @@ RESUME_FREE = ("hydra", "statistics")
 ID_COLUMNS = ("realisation", "seed")
 
 
-def _atomic_write(path: Path, write) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+def atomic_write(path, write) -> None:
+    """``write(tmp)`` to a hidden temporary beside ``path`` (same suffix, so writers that
+    go by it still work), then rename it to ``path``: readers see the old file or the
+    whole new one, never a part."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.stem}.tmp-{os.getpid()}{path.suffix}")
     write(tmp)
     os.replace(tmp, path)
 
@@ -49,7 +53,8 @@ class Store:
         self.point = dict(point or {})
         for folder in (self.batches, self.records):
             folder.mkdir(parents=True, exist_ok=True)
-            for stale in folder.glob(".*.tmp-*"):
+        for folder in (self.dir, self.batches, self.records, self.dir / "figures"):
+            for stale in folder.glob(".*.tmp-*"):  # a killed run's temporaries
                 stale.unlink()
         cfg_path = self.dir / "config.yaml"
         if cfg_path.exists() and any(self.batches.glob("batch_*.parquet")):
@@ -59,9 +64,9 @@ class Store:
                     "choose another run directory (hydra.run.dir=...) to start afresh"
                 )
         text = OmegaConf.to_yaml(_without(cfg, ("hydra",)))
-        _atomic_write(cfg_path, lambda p: p.write_text(text))
+        atomic_write(cfg_path, lambda p: p.write_text(text))
         point_text = OmegaConf.to_yaml(OmegaConf.create(self.point))
-        _atomic_write(self.dir / "point.yaml", lambda p: p.write_text(point_text))
+        atomic_write(self.dir / "point.yaml", lambda p: p.write_text(point_text))
 
     def batch_path(self, index: int) -> Path:
         return self.batches / f"batch_{index:05d}.parquet"
@@ -70,7 +75,7 @@ class Store:
         return self.batch_path(index).exists()
 
     def write_batch(self, index: int, rows: pd.DataFrame) -> None:
-        _atomic_write(self.batch_path(index), lambda p: rows.to_parquet(p, index=False))
+        atomic_write(self.batch_path(index), lambda p: rows.to_parquet(p, index=False))
 
     def write_record(self, realisation: int, result) -> None:
         """Time series of one recorded realisation (a :class:`~tmem.result.Result`)."""
@@ -81,7 +86,7 @@ class Store:
                 columns[f"{name}_{j + 1}"] = values[:, j]
         frame = pd.DataFrame(columns)
         path = self.records / f"realisation_{realisation:05d}.parquet"
-        _atomic_write(path, lambda p: frame.to_parquet(p, index=False))
+        atomic_write(path, lambda p: frame.to_parquet(p, index=False))
 
     def recorded(self) -> dict[int, pd.DataFrame]:
         """The stored time series, by realisation."""
@@ -96,9 +101,9 @@ class Store:
         return df.sort_values("realisation", ignore_index=True)
 
     def write_results(self, rows: pd.DataFrame, summary: pd.DataFrame) -> None:
-        _atomic_write(self.dir / "realisations.parquet", lambda p: rows.to_parquet(p, index=False))
-        _atomic_write(self.dir / "summary.parquet", lambda p: summary.to_parquet(p, index=False))
-        _atomic_write(self.dir / "summary.csv", lambda p: summary.to_csv(p, index=False))
+        atomic_write(self.dir / "realisations.parquet", lambda p: rows.to_parquet(p, index=False))
+        atomic_write(self.dir / "summary.parquet", lambda p: summary.to_parquet(p, index=False))
+        atomic_write(self.dir / "summary.csv", lambda p: summary.to_csv(p, index=False))
 
 
 def read_point(run_dir) -> dict:

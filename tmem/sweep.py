@@ -14,7 +14,6 @@ and recording) from the stores.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import pandas as pd
@@ -23,11 +22,8 @@ from omegaconf import DictConfig
 
 from tmem.errors import TmemError
 from tmem.report import write_sweep_report
-from tmem.store import read_point
+from tmem.store import atomic_write, read_point
 from tmem.viz.recording import write_sweep_recording
-
-#: Statistics of a job summary copied into the sweep table.
-SKIP = ("metric",)
 
 
 def job_dirs(sweep_dir) -> list[Path]:
@@ -59,7 +55,7 @@ def sweep_table(sweep_dir, rebuild: bool = False) -> tuple[pd.DataFrame, list[st
             summary = pd.read_parquet(path)
         row = {"job": job.name, **point}
         for rec in summary.to_dict("records"):
-            row.update({f"{rec['metric']}/{k}": v for k, v in rec.items() if k not in SKIP})
+            row.update({f"{rec['metric']}/{k}": v for k, v in rec.items() if k != "metric"})
         row["n"] = int(summary["n"].max())
         rows.append(row)
     table = pd.DataFrame(rows)
@@ -73,9 +69,7 @@ def write_sweep(sweep_dir, rebuild: bool = False) -> pd.DataFrame:
     table, params = sweep_table(sweep_dir, rebuild)
     for name, write in (("sweep.parquet", lambda p: table.to_parquet(p, index=False)),
                         ("sweep.csv", lambda p: table.to_csv(p, index=False))):  # fmt: skip
-        tmp = sweep_dir / f".{name}.tmp-{os.getpid()}"
-        write(tmp)
-        os.replace(tmp, sweep_dir / name)
+        atomic_write(sweep_dir / name, write)
     write_sweep_report(sweep_dir, table, params)
     write_sweep_recording(sweep_dir, table, params)
     return table

@@ -11,7 +11,6 @@ A sweep's ``sweep.rrd`` holds the headline metrics' mean and interval on the
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +19,7 @@ import rerun as rr
 from scipy import stats as st
 
 from tmem.report import HEADLINE
+from tmem.store import atomic_write
 
 APPLICATION = "tmem"
 SERIES = ("contact_force", "rail_under_wheel", "wheel_displacement", "irregularity")
@@ -42,13 +42,15 @@ def _markdown(frame: pd.DataFrame) -> str:
 
 def _save(path: Path, log) -> Path:
     """Log into a fresh recording and write it to ``path`` atomically."""
-    tmp = path.with_name(f".{path.stem}.tmp-{os.getpid()}{path.suffix}")
-    rec = rr.RecordingStream(APPLICATION)
-    rec.save(tmp)
-    log(rec)
-    rec.flush()
-    rec.disconnect()
-    os.replace(tmp, path)
+
+    def write(tmp):
+        rec = rr.RecordingStream(APPLICATION)
+        rec.save(tmp)
+        log(rec)
+        rec.flush()
+        rec.disconnect()
+
+    atomic_write(path, write)
     return path
 
 

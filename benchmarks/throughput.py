@@ -165,6 +165,16 @@ def main():
     if not args.quick:
         rows.append(time_batched(model, plan, window, cfg, 64, 2, "f64", 16, full=True))
         print("full run", rows[-1]["realisations_per_hour"])
+    # The machine is shared: time the reference again at the end and keep its faster run
+    # (the ratios below are then the least favourable to the batched engine).
+    first = rows[0]
+    again = time_reference(model, plan, cfg, 300 if args.quick else 600)
+    best = min(first, again, key=lambda r: r["seconds_per_realisation"])
+    rows[0] = {
+        **best,
+        "seconds_per_step_runs": [first["seconds_per_step"], again["seconds_per_step"]],
+    }
+    print(rows[0])
     ref = rows[0]["core_seconds_per_realisation"]
     for row in rows[1:]:
         row["speedup_vs_reference_per_core"] = ref / row["core_seconds_per_realisation"]

@@ -63,3 +63,9 @@ def test_run_directory_of_another_config_is_refused(tmp_path):
     line = proc.stderr.strip()
     assert "holds results of a different config" in line and "hydra.run.dir" in line
     assert sorted(p.name for p in (tmp_path / "batches").iterdir()) == before
+
+
+def test_hydra_flags_are_not_taken_for_overrides(tmp_path):
+    proc = run(["--cfg", "job", "speed_kmh=250"], tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "speed_kmh: 250.0" in proc.stdout

@@ -69,7 +69,10 @@ def valid_keys(text: str) -> str:
 def first_point(argv: list[str]) -> list[str]:
     """The config overrides of ``argv`` with each sweep (``a,b``, ``range()``...) reduced
     to its first value: one grid point to check before a multirun starts."""
-    overrides = [a for a in argv if not a.startswith("-") and not a.startswith("hydra.")]
+    # Overrides have "=" (or are deletions, "~key"); other words are values of Hydra's
+    # flags (--cfg job, --info defaults) and Hydra's own keys are left to Hydra.
+    overrides = [a for a in argv if ("=" in a or a.startswith("~"))
+                 and not a.startswith(("-", "hydra."))]  # fmt: skip
     out = []
     for text, o in zip(overrides, OverridesParser.create().parse_overrides(overrides)):
         if o.is_sweep_override():

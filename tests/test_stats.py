@@ -100,3 +100,14 @@ def test_metric_table_gives_every_statistic_of_a_scenario():
     # Too few realisations for a GEV fit: no return levels rather than wild ones.
     small = {r["metric"]: r for r in stats.metric_table({"contact_force_max": fmax[:20]})}
     assert "return_level_100" not in small["contact_force_max"]
+
+
+def test_running_interval_equals_the_summary_of_each_prefix():
+    """Large offset, small spread (contact forces): the shifted sums lose nothing."""
+    x = 78e3 + 800.0 * np.random.default_rng(5).standard_normal(300)
+    N, mean, half = stats.running_interval(x)
+    for n in (2, 3, 17, 300):
+        s = stats.summary(x[:n])
+        assert mean[n - 2] == pytest.approx(s["mean"], rel=1e-14)
+        # Round-off of two summation orders (seen 8e-14 over all prefixes).
+        assert half[n - 2] == pytest.approx(s["ci_high"] - s["mean"], rel=1e-12)

@@ -18,7 +18,6 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from omegaconf import DictConfig  # noqa: E402
-from scipy import stats as st  # noqa: E402
 
 from tmem import stats  # noqa: E402
 from tmem.store import atomic_write  # noqa: E402
@@ -85,7 +84,7 @@ def console_table(summary: pd.DataFrame, confidence: float = 0.95) -> str:
     lines = [f"{'metric':<{width}}  {'mean':>12}  {100 * confidence:g} % confidence interval"]
     for row in rows:
         ci = ""
-        if row.get("ci_low") == row.get("ci_low") and "ci_low" in row:  # present, not NaN
+        if np.isfinite(row.get("ci_low", np.nan)):
             ci = f"[{row['ci_low']:.6g}, {row['ci_high']:.6g}]"
         lines.append(f"{row['metric']:<{width}}  {row['mean']:>12.6g}  {ci}")
     return "\n".join(lines)
@@ -154,11 +153,7 @@ def write_study_report(run_dir, rows, summary, point: dict, cfg: DictConfig, rec
         fig, axes = _grid(len(names))
         for ax, m in zip(axes, names):
             scale = HEADLINE[m][0]
-            x = rows[m].to_numpy(dtype=float) * scale
-            k = np.arange(2, n + 1)
-            mean = np.cumsum(x)[1:] / k
-            sd = np.array([x[:j].std(ddof=1) for j in k])
-            half = st.t.ppf(0.5 + cfg.statistics.confidence / 2, k - 1) * sd / np.sqrt(k)
+            k, mean, half = stats.running_interval(rows[m] * scale, cfg.statistics.confidence)
             ax.fill_between(k, mean - half, mean + half, color="C0", alpha=0.25, lw=0)
             ax.plot(k, mean, color="C0")
             ax.set_xscale("log")

@@ -117,19 +117,30 @@ def gev_fit(maxima, return_periods=(10, 100, 1000)) -> dict:
     return {"c": float(c), "loc": float(loc), "scale": float(scale), **levels}
 
 
+def running_interval(x, confidence: float = 0.95):
+    """``(N, mean, half_width)`` of the mean of the first ``N`` realisations and its
+    t-interval, for every ``N = 2 .. n`` (arrays). Sums are taken about ``x[0]``, so a
+    large offset (78 kN +- 0.8 kN) costs no precision in the variance."""
+    x = _values(x)
+    d = x - x[0]
+    N = np.arange(2, x.size + 1)
+    s1, s2 = np.cumsum(d)[1:], np.cumsum(d * d)[1:]
+    var = np.maximum(s2 - s1 * s1 / N, 0.0) / (N - 1)
+    half = st.t.ppf(0.5 + confidence / 2, N - 1) * np.sqrt(var / N)
+    return N, x[0] + s1 / N, half
+
+
 def convergence_table(x, sizes=None, confidence: float = 0.95) -> list[dict]:
     """Estimate of the mean and its t-interval half-width using the first ``N``
     realisations, for increasing ``N`` (default: powers of two up to all)."""
-    x = _values(x)
+    N, mean, half = running_interval(x, confidence)
+    n = N[-1]
     if sizes is None:
-        sizes = [2**k for k in range(1, int(np.log2(x.size)) + 1)]
-        if sizes[-1] != x.size:
-            sizes.append(x.size)
-    rows = []
-    for n in sizes:
-        s = summary(x[:n], confidence)
-        rows.append({"n": n, "mean": s["mean"], "half_width": s["ci_high"] - s["mean"]})
-    return rows
+        sizes = [2**k for k in range(1, int(np.log2(n)) + 1)]
+        if sizes[-1] != n:
+            sizes.append(n)
+    return [{"n": int(s), "mean": float(mean[s - 2]), "half_width": float(half[s - 2])}
+            for s in sizes]  # fmt: skip
 
 
 def is_maximum(metric: str) -> bool:

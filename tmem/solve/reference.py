@@ -93,7 +93,7 @@ class ReferenceEngine:
         dt, a0, a1 = plan.dt, plan.a0, plan.a1
         a2 = 1.0 / (NEWMARK_BETA * dt)
         phase = plan.phase(n)
-        c, g = self.factor(phase)[0], self.factor(phase)[5]
+        c, *_, g = self.factor(phase)
         rhs = g + self.phases.M @ (a0 * u + a2 * Vel + Acc) + c @ (a1 * u + Vel)
         guess = u + dt * Vel + 0.25 * dt**2 * Acc
         u_new, F = self.newton(phase, rhs, guess, z)

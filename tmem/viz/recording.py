@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import rerun as rr
-from scipy import stats as st
 
+from tmem import stats
 from tmem.report import HEADLINE
 from tmem.store import atomic_write
 
@@ -72,10 +72,7 @@ def write_study_recording(
             x = rows[m].to_numpy(dtype=float)
             _scalars(rec, f"metrics/{m}", "realisation", index, x, sequence=True)
             if len(x) >= 2:
-                k = np.arange(2, len(x) + 1)
-                mean = np.cumsum(x)[1:] / k
-                sd = np.sqrt(np.maximum(np.cumsum(x**2)[1:] / k - mean**2, 0) * k / (k - 1))
-                half = st.t.ppf(0.5 + confidence / 2, k - 1) * sd / np.sqrt(k)
+                k, mean, half = stats.running_interval(x, confidence)
                 for name, v in (("mean", mean), ("ci_low", mean - half), ("ci_high", mean + half)):
                     _scalars(rec, f"running/{m}/{name}", "realisation", k, v, sequence=True)
         title = "tmem study" + (f" at {point}" if point else "")

@@ -111,3 +111,16 @@ def test_running_interval_equals_the_summary_of_each_prefix():
         assert mean[n - 2] == pytest.approx(s["mean"], rel=1e-14)
         # Round-off of two summation orders (seen 8e-14 over all prefixes).
         assert half[n - 2] == pytest.approx(s["ci_high"] - s["mean"], rel=1e-12)
+
+
+def test_bootstrap_in_chunks_draws_the_same_resamples(monkeypatch):
+    """Resamples are drawn in chunks to bound memory at any number of realisations; the
+    chunking changes no number."""
+    x = np.random.default_rng(4).normal(size=3000)
+    y = x + np.random.default_rng(5).normal(size=3000)
+    whole = stats.bootstrap_ci(x, n_boot=500), stats.wheel_load_reduction_rate(x + 9, y + 5)
+    monkeypatch.setattr(stats, "BOOT_CHUNK", 7 * x.size)
+    assert (
+        stats.bootstrap_ci(x, n_boot=500),
+        stats.wheel_load_reduction_rate(x + 9, y + 5),
+    ) == whole

@@ -34,6 +34,20 @@ def summary(x, confidence: float = 0.95, quantiles=(0.05, 0.5, 0.95)) -> dict:
     return out
 
 
+#: Most resampled values held at once by a bootstrap (32 MB of indices): memory stays
+#: bounded at any number of realisations.
+BOOT_CHUNK = 2**22
+
+
+def _resamples(n: int, n_boot: int, seed: int):
+    """``n_boot`` resamples of ``n`` indices from the stream ``seed``, in chunks of rows
+    of at most :data:`BOOT_CHUNK` values (the same indices as drawing them at once)."""
+    rng = np.random.default_rng(seed)
+    rows = max(BOOT_CHUNK // n, 1)
+    for start in range(0, n_boot, rows):
+        yield rng.integers(0, n, size=(min(rows, n_boot - start), n))
+
+
 def bootstrap_ci(x, statistic=np.mean, confidence=0.95, n_boot=4000, seed=0):
     """Percentile bootstrap interval ``(low, high)`` of ``statistic`` over realisations.
 
@@ -41,9 +55,7 @@ def bootstrap_ci(x, statistic=np.mean, confidence=0.95, n_boot=4000, seed=0):
     the resampling stream is ``seed`` alone, so the interval is reproducible.
     """
     x = _values(x)
-    rng = np.random.default_rng(seed)
-    idx = rng.integers(0, x.size, size=(n_boot, x.size))
-    boot = statistic(x[idx], axis=-1)
+    boot = np.concatenate([statistic(x[idx], axis=-1) for idx in _resamples(x.size, n_boot, seed)])
     alpha = (1 - confidence) / 2
     return float(np.quantile(boot, alpha)), float(np.quantile(boot, 1 - alpha))
 
@@ -56,9 +68,10 @@ def wheel_load_reduction_rate(max_force, min_force, confidence=0.95, n_boot=4000
     if fmax.size != fmin.size:
         raise ValueError("max_force and min_force need one value per realisation each")
     p1, p2 = fmax.mean(), fmin.mean()
-    rng = np.random.default_rng(seed)
-    idx = rng.integers(0, fmax.size, size=(n_boot, fmax.size))
-    b1, b2 = fmax[idx].mean(axis=1), fmin[idx].mean(axis=1)
+    means = [
+        (fmax[i].mean(axis=1), fmin[i].mean(axis=1)) for i in _resamples(fmax.size, n_boot, seed)
+    ]
+    b1, b2 = (np.concatenate(m) for m in zip(*means))
     boot = (b1 - b2) / (b1 + b2)
     alpha = (1 - confidence) / 2
     return {"P1": float(p1), "P2": float(p2), "rate": float((p1 - p2) / (p1 + p2)),

@@ -62,10 +62,18 @@ def test_measured_profile_is_deterministic(tmp_path):
     cfg = cfg_for("irregularity=measured", f"irregularity.path={path}")
     xs, zs = irr.sample(cfg, 100.0, 0.5, seed=0, realisation=9)
     np.testing.assert_allclose(zs, 1e-3 * np.sin(xs / 7), atol=1e-8)
-    prof = irr.profiles(cfg, 100.0, 0, [0, 1])
-    assert prof[0] is prof[1]
     with pytest.raises(TmemError, match="covers"):
-        prof[0](np.array([400.0]))
+        irr.MeasuredProfile.from_csv(path)(np.array([400.0]))
+    # As the engines take it: resampled at irregularity.dx over the run, the same for
+    # every realisation. Off the file's points, its linear interpolation errs by at most
+    # h^2 / 8 max|z''| (h = 0.25 m) and the cubic on the samples by dx^3 / 6 max|z'''|.
+    prof = irr.profiles(cfg, 100.0, 0, [0, 1], x0=5.0)
+    assert prof[0] is prof[1] and prof[0].dx == cfg.irregularity.dx
+    xr = np.linspace(5.0, 105.0, 1001)
+    bound = 1e-3 * (0.25**2 / 8 / 7**2 + cfg.irregularity.dx**3 / 6 / 7**3)
+    assert np.max(np.abs(prof[0](xr) - 1e-3 * np.sin(xr / 7))) < bound
+    with pytest.raises(ConfigError, match=r"irregularity.path=.*covers x = 0..299.75 m"):
+        irr.profiles(cfg, 400.0, 0, [0])
 
 
 @pytest.mark.parametrize(
@@ -102,13 +110,14 @@ CSV_CASES = [
     ("psd.csv", "f,S\n0.02,1e-6\n0.01,1e-7\n", "tabulated", ":3: f must increase"),
     ("prof.csv", "x,z\n0,0\n1,0.001\n0.5,0\n", "measured", ":4: x must increase"),
     ("prof.csv", "x;z\n0;0\n", "measured", ":1: header must be 'x,z'"),
+    ("prof.csv", b"\x7fELF\x02\x01\x01\x00\xd0\xff\xfe", "measured", "not a readable text CSV"),
 ]
 
 
 @pytest.mark.parametrize("name, text, kind, message", CSV_CASES)
 def test_malformed_csv_names_file_and_line(tmp_path, name, text, kind, message):
     path = tmp_path / name
-    path.write_text(text)
+    path.write_bytes(text if isinstance(text, bytes) else text.encode())
     cfg = cfg_for(f"irregularity={kind}", f"irregularity.path={path}")
     with pytest.raises(CsvError) as err:
         irr.source(cfg)
@@ -120,6 +129,7 @@ def test_cli_reports_irregularity_errors_in_one_line(tmp_path):
         (["irregularity=measured", f"irregularity.path={tmp_path}/missing.csv"], "file not found"),
         (["irregularity=chinese", "irregularity.percentile=150"], "irregularity.percentile"),
         (["irregularity=swiss"], "Could not find 'irregularity/swiss'"),
+        (["irregularity=measured", f"irregularity.path={sys.executable}"], "not a readable text"),
     ]:
         proc = subprocess.run(
             [sys.executable, "-m", "tmem.experiment", *args, f"hydra.run.dir={tmp_path}"],

@@ -111,19 +111,26 @@ def check_dx(dx: float, f_hi: float) -> float:
 
 
 def profiles(cfg, length: float, seed: int, realisations, x0: float = 0.0) -> list:
-    """Callable profiles ``z(x)`` of several realisations covering ``[x0, x0 + length]``.
+    """Profiles ``z(x)`` (:class:`Profile`) of several realisations covering
+    ``[x0, x0 + length]`` (m), sampled at ``irregularity.dx``.
 
-    Random spectra give periodic :class:`Profile` objects of period ``>= length``; a
-    measured profile is the same for every realisation; ``none`` gives Nones.
+    Random spectra give periodic profiles of period ``>= length + 1 m``; a measured
+    profile is the same for every realisation (resampled from its file, see
+    :meth:`MeasuredProfile.sampled`); ``none`` gives Nones.
     """
     src = source(cfg)
     realisations = list(np.atleast_1d(realisations))
-    if src is None or isinstance(src, MeasuredProfile):
-        return [src] * len(realisations)
+    if src is None:
+        return [None] * len(realisations)
+    dx = float(_node(cfg).dx)
+    if isinstance(src, MeasuredProfile):
+        if not dx > 0:
+            raise ConfigError("irregularity.dx", dx, "must be > 0 (m)")
+        return [src.sampled(x0, length, dx)] * len(realisations)
     f_band = band(cfg, src)
     method, rule = _settings(cfg)
-    dx = check_dx(float(_node(cfg).dx), f_band[1])
-    _, z = synthesise(src, f_band, length, dx, seed, realisations, method, rule)
+    dx = check_dx(dx, f_band[1])
+    _, z = synthesise(src, f_band, length + 1.0, dx, seed, realisations, method, rule)
     return [Profile(x0, dx, zi) for zi in z]
 
 

@@ -230,8 +230,11 @@ def read_csv_columns(path, names: tuple[str, str]):
     if not path.is_file():
         raise CsvError(f"{path}: file not found")
     rows = []
-    with path.open() as fh:
-        lines = [(i, line.strip()) for i, line in enumerate(fh, 1)]
+    try:
+        with path.open(encoding="utf-8") as fh:
+            lines = [(i, line.strip()) for i, line in enumerate(fh, 1)]
+    except (OSError, UnicodeDecodeError) as err:
+        raise CsvError(f"{path}: not a readable text CSV file ({type(err).__name__})") from None
     lines = [(i, s) for i, s in lines if s and not s.startswith("#")]
     if not lines:
         raise CsvError(f"{path}: empty file")

@@ -20,8 +20,7 @@ import numpy as np
 import taichi as ti
 
 import tmem
-from tmem.config import build, irregularity_profile
-from tmem.irregularity import profiles
+from tmem.config import build, irregularity_profile, run_profiles
 from tmem.solve.batched import CPU_CHUNK, BatchedEngine
 from tmem.solve.plan import Plan
 from tmem.solve.reference import ReferenceEngine
@@ -55,15 +54,13 @@ def scenario(steps: int | None):
 def memory_per_realisation(eng: BatchedEngine) -> int:
     """Bytes of per-realisation state in a batch (vector fields and profiles)."""
     itemsize = 4 if eng.precision == "f32" else 8
-    vec_fields = 4 * eng.n + 5 * eng.nu + 6 * max(eng.nw, 1) + 5
+    vec_fields = 4 * eng.n + 5 * eng.nu + 6 * max(eng.nw, 1) + 6
     prof = eng.prof_n if eng.profile_grid else 0
     return int((vec_fields + prof) * itemsize + 3 * 8 * max(eng.nw, 1))
 
 
 def time_batched(model, plan, window, cfg, batch, threads, precision, lanes, full=False):
-    r = model.wheel_positions
-    length = r.max() - r.min() + plan.speed * plan.time(plan.n_steps) + 1.0
-    profs = profiles(cfg, length, 0, range(batch), x0=r.min())
+    profs = run_profiles(cfg, model, plan, 0, range(batch))
     grid = (profs[0].x0, profs[0].dx, len(profs[0].z))
     eng = FloorEngine(
         model,

@@ -5,13 +5,14 @@ defaults:
   - vehicle: crh3
   - irregularity: chinese
   - solver: default
+  - override hydra/job_logging: none   # no experiment.log: tmem prints what it has to say
   - _self_
 
 speed_kmh: 200.0          # train speed (km/h), > 0
 seed: 0                   # base seed: realisation i draws from (seed, i)
 crn: true                 # common random numbers: realisation i has the same profile at every
                           # grid point of a sweep; false: each point its own stream
-n_realisations: 512       # realisations of the study (about 5 minutes on 2 cores)
+n_realisations: 512       # realisations of the study (its time on 2 cores: README, Quickstart)
 engine: batched           # batched (Taichi, many realisations at once) | reference (scipy oracle)
 record: [0]               # realisations whose full time series are kept
 
@@ -28,6 +29,8 @@ statistics:               # across realisations (SPEC 7); changing these never r
   return_periods: [10, 100, 1000]      # GEV return levels, in realisations
 
 hydra:
+  output_subdir: null     # no .hydra/: the run directory holds tmem's files only (config.yaml
+                          # is the resolved config), and a refused run leaves none behind
   callbacks:
     sweep_summary:        # after a multirun: sweep table, report and recording of all jobs
       _target_: tmem.sweep.SweepSummary

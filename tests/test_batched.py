@@ -6,7 +6,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 import tmem
-from tmem.config import build, irregularity_profile
+from tmem.config import build, irregularity_profile, run_profiles
 from tmem.irregularity import Profile
 from tmem.solve.assembly import TrackAssembly, band_from_sparse
 from tmem.solve.batched import BatchedEngine
@@ -90,6 +90,13 @@ def test_batched_agrees_with_reference(case):
         assert ref.metrics["unloaded_steps"] > 0
         assert out.metrics[0]["unloaded_steps"] == ref.metrics["unloaded_steps"]
         assert got.contact_force.min() == 0.0
+        # Time with any wheel off, counted from the recorded forces; at most the time
+        # summed over wheels, at least its share of one wheel.
+        off_any = np.any(ref.contact_force <= 0.0, axis=1).sum() * plan.dt
+        assert ref.metrics["unloaded_time_any"] == pytest.approx(off_any, rel=1e-12)
+        assert out.metrics[0]["unloaded_time_any"] == ref.metrics["unloaded_time_any"]
+        total = ref.metrics["unloaded_time"]
+        assert total / model.n_wheels <= off_any <= total and off_any > 0
 
 
 def test_condensed_newton_step_equals_full_system_newton_step():
@@ -127,11 +134,7 @@ def test_condensed_newton_step_equals_full_system_newton_step():
 def test_realisation_is_bit_identical_in_any_batch():
     cfg = tmem.load_config(SHORT + ["irregularity=chinese", f"solver.lanes={LANES}"])
     model, plan = build(cfg)
-    from tmem.irregularity import profiles
-
-    r = model.wheel_positions
-    length = r.max() - r.min() + plan.speed * plan.time(plan.n_steps) + 1.0
-    profs = profiles(cfg, length, 0, range(64), x0=r.min())
+    profs = run_profiles(cfg, model, plan, 0, range(64))
     grid = (profs[0].x0, profs[0].dx, len(profs[0].z))
 
     def metrics(batch, realisations, threads):
@@ -148,6 +151,20 @@ def test_realisation_is_bit_identical_in_any_batch():
     assert alone == seven[5] == full[5] == full1[5]  # exact float equality
     assert all(full[i] == full1[i] for i in range(64))
     assert len({m["contact_force_max"] for m in full.values()}) == 64  # they do differ
+
+
+def test_realisation_is_bit_identical_across_thread_counts_at_default_lanes():
+    """The configuration that once differed by 1e-14-1e-12 with fast-math: default lanes
+    (16), batches of 2, one thread against two (tmem.solve.runtime)."""
+    rows = {}
+    for threads in (1, 2):
+        cfg = tmem.load_config(
+            SHORT + ["solver.batch_size=2", f"solver.threads={threads}", "n_realisations=4"]
+        )
+        assert cfg.solver.lanes == 16
+        rows[threads] = tmem.simulate_batch(cfg, range(4)).metrics
+    assert rows[1] == rows[2]  # exact float equality, every metric
+    assert len({m["contact_force_max"] for m in rows[1]}) == 4
 
 
 def test_f32_metrics_agree_with_f64():

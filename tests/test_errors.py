@@ -1,14 +1,17 @@
 """User mistakes end with one line naming the key, the value and what is valid, exit
-status 2, no traceback, and nothing written to the store."""
+status 2, no traceback, and the run directory left as it was."""
 
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
+from tmem.store import read_config
+
 CASES = [
-    (["track.pad.k=-60e6"], "track.pad.k=-60000000.0", "> 0"),
-    (["track.subgrade.k=0"], "track.subgrade.k=0.0", "> 0"),
+    (["track.pad.k=-60e6"], "track.pad.k=-60000000.0", "must be in (0, 1e+16] (N/m per pad)"),
+    (["track.subgrade.k=0"], "track.subgrade.k=0.0", "must be in (0, 1e+16]"),
     (["vehicle.mv=0"], "vehicle.mv=0.0", "> 0 (kg)"),
     (["vehicle.mw=-1500"], "vehicle.mw=-1500.0", "> 0 (kg)"),
     (["speed_kmh=0"], "speed_kmh=0.0", "> 0"),
@@ -29,6 +32,16 @@ CASES = [
     (["-m", "speed_kmh=fast,200"], "speed_kmh=fast", "could not be converted to Float"),
     (["track.pads=sleepers"], "track.pads='sleepers'", "one of discrete, continuous"),
     (["statistics.confidence=1.5"], "statistics.confidence=1.5", "in (0, 1)"),
+    (["seed=99999999999999999999999"], "seed=99999999999999999999999", "0..9223372036854775807"),
+    (["simulation.x_start=inf"], "simulation.x_start=inf", "must be a finite number (m)"),
+    (["track.pad.k=1e30"], "track.pad.k=1e+30", "must be in (0, 1e+16] (N/m per pad)"),
+    (["track.subgrade.c=1e30"], "track.subgrade.c=1e+30", "must be in [0, 1e+12]"),
+    (["track.rail.E=1e40"], "track: the critical speed", "outside its physical range"),
+    (["record=[99999]"], "record=[99999]", "each must be a realisation of the study, 0..511"),
+    (["record=[-1]"], "record=[-1]", "0..511"),
+    (["simulation.ramp=1000"], "simulation.ramp=1000.0", "never be fully in"),
+    (["simulation.lead_in=0", "simulation.ramp=0"], "simulation.ramp=0.0", "step in at t = 0"),
+    (["n_realisations=1000000000"], "n_realisations=1000000000", "GiB of memory: at most"),
 ]  # fmt: skip
 
 
@@ -49,8 +62,8 @@ def test_bad_input_gives_one_line(args, key, valid, tmp_path):
     assert lines[0].startswith("tmem: error: ")
     assert key in lines[0] and valid in lines[0], lines[0]
     assert "Traceback" not in proc.stderr + proc.stdout
-    # Nothing of the store is written before the config is known to be valid.
-    assert not (tmp_path / "config.yaml").exists() and not (tmp_path / "batches").exists()
+    # A refused run leaves the run directory as it found it (here: empty).
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_run_directory_of_another_config_is_refused(tmp_path):
@@ -69,3 +82,79 @@ def test_hydra_flags_are_not_taken_for_overrides(tmp_path):
     proc = run(["--cfg", "job", "speed_kmh=250"], tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert "speed_kmh: 250.0" in proc.stdout
+
+
+RUN_DIRS = [
+    ("a_file", "hydra.run.dir", "is a file, not a directory"),
+    ("a_file/below", "hydra.run.dir", "a_file is a file, not a directory"),
+    ("/proc/tmem-run", "hydra.run.dir", "cannot write in /proc"),
+    ("a_file/sweep", "hydra.sweep.dir", "a_file is a file, not a directory"),
+]
+
+
+@pytest.mark.parametrize("target, key, message", RUN_DIRS)
+def test_run_directory_that_cannot_be_made_is_refused(tmp_path, target, key, message):
+    (tmp_path / "a_file").write_text("not a directory")
+    path = target if target.startswith("/") else str(tmp_path / target)
+    args = ["-m", "speed_kmh=200,250"] if key == "hydra.sweep.dir" else []
+    proc = subprocess.run(
+        [sys.executable, "-m", "tmem.experiment", *args, f"{key}={path}"],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"tmem: error: {key}=") and message in lines[0]
+    assert (tmp_path / "a_file").read_text() == "not a directory"
+    assert not Path("/proc/tmem-run").exists()
+
+
+def test_non_convergence_names_the_key_and_leaves_nothing(tmp_path):
+    """Newton stopped after one iteration fails at the first step; the run directory that
+    Hydra made for it is removed again."""
+    run_dir = tmp_path / "run"
+    proc = subprocess.run(
+        [sys.executable, "-m", "tmem.experiment", "engine=reference", "solver.newton_max_iter=1",
+         "simulation.lead_in=0.2", "simulation.travel=0.2", "simulation.ramp=0.1",
+         "n_realisations=2", f"hydra.run.dir={run_dir}"],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    # The progress bar had started; the error is the one line after it.
+    errors = [line for line in proc.stderr.splitlines() if line.startswith("tmem: error:")]
+    assert len(errors) == 1 and proc.stderr.strip().endswith(errors[0])
+    assert "solver.newton_max_iter=1: Newton did not converge" in errors[0]
+    assert not run_dir.exists()
+
+
+def summarise(run_dir):
+    return subprocess.run([sys.executable, "-m", "tmem.summarise", str(run_dir)],
+                          capture_output=True, text=True, timeout=300)  # fmt: skip
+
+
+def test_summarise_checks_the_stored_config_and_never_resolves_it(tmp_path, monkeypatch):
+    tiny = ["simulation.lead_in=0.2", "simulation.travel=0.2", "simulation.ramp=0.1",
+            "solver.lanes=4", "solver.batch_size=4", "n_realisations=2"]  # fmt: skip
+    assert run(tiny, tmp_path).returncode == 0
+    stored = (tmp_path / "config.yaml").read_text()
+    # A value of the wrong type: one line naming the file and the key.
+    (tmp_path / "config.yaml").write_text(stored.replace("speed_kmh: 200.0", "speed_kmh: fast"))
+    proc = summarise(tmp_path)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    line = proc.stderr.strip()
+    assert "config.yaml: speed_kmh: Value 'fast'" in line and len(line.splitlines()) == 1
+    # An interpolation stays text: the environment never reaches the report.
+    secret = "tmem-secret-value"
+    monkeypatch.setenv("TMEM_SECRET", secret)
+    text = stored.replace("type: chinese", "type: ${oc.env:TMEM_SECRET}")
+    (tmp_path / "config.yaml").write_text(text)
+    with (tmp_path / "point.yaml").open("a") as point:
+        point.write("where: ${oc.env:TMEM_SECRET}\n")
+    proc = summarise(tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    report = (tmp_path / "report.md").read_text()
+    assert "${oc.env:TMEM_SECRET}" in report and secret not in report + proc.stdout
+    assert read_config(tmp_path).irregularity.type == "${oc.env:TMEM_SECRET}"
+    numeric = stored.replace("speed_kmh: 200.0", "speed_kmh: ${oc.env:TMEM_SECRET}")
+    (tmp_path / "config.yaml").write_text(numeric)
+    proc = summarise(tmp_path)
+    assert proc.returncode == 2 and "speed_kmh" in proc.stderr and secret not in proc.stderr

@@ -11,8 +11,9 @@ import pandas as pd
 import pytest
 
 import tmem
+from tmem.errors import TmemError, TmemWarning
 from tmem.grid import grid_point, stream_seed
-from tmem.study import run_study
+from tmem.study import BatchPlan, finish, run_study
 
 TINY = [
     "simulation.lead_in=0.5",
@@ -49,6 +50,79 @@ def test_study_stores_batches_and_resumes(tmp_path):
     assert single["contact_force_max"] == rows.loc[5, "contact_force_max"]
 
 
+def test_simulate_batch_takes_any_number_of_realisations():
+    """More realisations than ``solver.batch_size``: batched internally, each number the
+    same as that realisation alone."""
+    cfg = tmem.load_config([*TINY, "n_realisations=10", "record=[0,9]"])
+    out = tmem.simulate_batch(cfg, range(10))
+    assert len(out.metrics) == 10 and sorted(out.records) == [0, 9]
+    assert out.metrics[9] == tmem.simulate_batch(cfg, [9]).metrics[0]
+
+
+def measured_csv(path):
+    x = np.arange(-20.0, 60.0, 0.1)
+    z = 2e-3 * np.sin(2 * np.pi * x / 3.1) + 1e-3 * np.cos(2 * np.pi * x / 7.3)
+    path.write_text("x,z\n" + "".join(f"{a:.3f},{b:.6e}\n" for a, b in zip(x, z)))
+    return path
+
+
+@pytest.mark.parametrize("irregularity", ["chinese", "measured"])
+def test_study_rows_agree_between_engines(tmp_path, irregularity):
+    """engine=reference runs the study's realisations one by one through the full Newton
+    of the reference engine: the same rows as the batched engine, to 1e-9 (their agreement
+    on every metric, tests/test_batched.py), and the same records."""
+    extra = [f"irregularity={irregularity}", "n_realisations=3", "record=[1]"]
+    if irregularity == "measured":
+        extra.append(f"irregularity.path={measured_csv(tmp_path / 'profile.csv')}")
+    rows = {}
+    for engine in ("batched", "reference"):
+        cfg = tmem.load_config([*TINY, *extra, f"engine={engine}"])
+        run_study(cfg, tmp_path / engine, progress=False)
+        rows[engine] = pd.read_parquet(tmp_path / engine / "realisations.parquet")
+    batched, reference = rows["batched"], rows["reference"]
+    assert list(batched.columns) == list(reference.columns)
+    metrics = [c for c in batched.columns if c not in ("realisation", "seed")]
+    for name in metrics:
+        np.testing.assert_allclose(reference[name], batched[name], rtol=1e-9, atol=1e-15)
+    if irregularity == "measured":  # the same profile in every realisation
+        assert batched["contact_force_max"].nunique() == 1
+    records = [pd.read_parquet(tmp_path / e / "records" / "realisation_00001.parquet")
+               for e in ("batched", "reference")]  # fmt: skip
+    np.testing.assert_allclose(records[1]["contact_force_1"], records[0]["contact_force_1"],
+                               rtol=1e-9)  # fmt: skip
+
+
+def test_damaged_batch_is_named_and_computed_again(tmp_path):
+    cfg = tmem.load_config([*TINY, "n_realisations=10", "record=[9]"])
+    run_study(cfg, tmp_path, progress=False)
+    clean = pd.read_parquet(tmp_path / "realisations.parquet")
+    first, second, last = (tmp_path / "batches" / f"batch_0000{k}.parquet" for k in range(3))
+    data = first.read_bytes()
+    first.write_bytes(data[: len(data) // 2])  # truncated: no parquet footer
+    pd.read_parquet(second).iloc[:2].to_parquet(second)  # readable, rows missing
+    (tmp_path / "records" / "realisation_00009.parquet").write_bytes(b"")  # its record lost
+    kept = tmp_path / "batches" / "batch_00003.parquet"  # not a batch of this study
+    kept.write_bytes(data)
+    with pytest.warns(TmemWarning) as caught:
+        run_study(cfg, tmp_path, progress=False)
+    messages = [str(w.message) for w in caught]
+    assert any(str(first) in m and "unreadable (ArrowInvalid)" in m for m in messages)
+    assert any(str(second) in m and "realisations 4..7" in m for m in messages)
+    assert any(str(last) in m and "record of realisation 9" in m for m in messages)
+    assert any(str(kept) in m and "not a batch of this study" in m for m in messages)
+    pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "realisations.parquet"), clean)
+    # Summarising a damaged store says which file, in one line.
+    first.write_bytes(b"PAR1")
+    with pytest.raises(TmemError, match=r"batch_00000.parquet: damaged \(ArrowInvalid\)"):
+        finish(tmp_path)
+
+
+def test_batch_plan_is_lazy():
+    plan = BatchPlan(10**12, 64)  # nothing is built for the batches not asked for
+    assert plan.n_batches == 15625000000 and plan.batch(3) == list(range(192, 256))
+    assert BatchPlan(10, 4).batch(2) == [8, 9] and BatchPlan(10, 4).count({0, 2}) == 6
+
+
 def experiment(*args, timeout=600):
     return subprocess.run([sys.executable, "-m", "tmem.experiment", *args],
                           capture_output=True, text=True, timeout=timeout)  # fmt: skip
@@ -65,10 +139,18 @@ def rrd_entities(path) -> str:
 def test_default_study_command_line(tmp_path):
     proc = subprocess.run(
         [sys.executable, "-m", "tmem.experiment", *TINY, "n_realisations=3",
-         f"hydra.run.dir={tmp_path}"],
+         "simulation.ramp=0.75", f"hydra.run.dir={tmp_path}"],
         capture_output=True, text=True, timeout=600,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
+    # A questionable input is run, with one line saying why it is questionable.
+    warning = [line for line in proc.stderr.splitlines() if line.startswith("tmem: warning:")]
+    assert warning == [
+        "tmem: warning: simulation.ramp=0.75 m exceeds simulation.lead_in=0.5 m: the first "
+        "0.25 m recorded see the irregularity still ramping in"
+    ]
+    # Only tmem's files: no Hydra .hydra/ or log.
+    assert not (tmp_path / ".hydra").exists() and not (tmp_path / "experiment.log").exists()
     assert "contact_force_max" in proc.stdout and "95 % confidence interval" in proc.stdout
     rows = pd.read_parquet(tmp_path / "realisations.parquet")
     assert len(rows) == 3 and np.isfinite(rows["unloading_rate"]).all()
@@ -147,6 +229,12 @@ def test_two_point_sweep_runs_one_study_per_point(tmp_path, launcher):
 def test_summarise_rebuilds_the_sweep_table_from_the_stores(tmp_path):
     assert experiment(*TWO_POINTS, f"hydra.sweep.dir={tmp_path}").returncode == 0
     before = pd.read_parquet(tmp_path / "sweep.parquet")
+    # The same command again resumes every job (nothing left to compute).
+    mtime = (tmp_path / "1" / "batches" / "batch_00000.parquet").stat().st_mtime_ns
+    again = experiment(*TWO_POINTS, f"hydra.sweep.dir={tmp_path}")
+    assert again.returncode == 0, again.stderr
+    assert (tmp_path / "1" / "batches" / "batch_00000.parquet").stat().st_mtime_ns == mtime
+    pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "sweep.parquet"), before)
     for name in ("sweep.parquet", "sweep.csv", "0/summary.parquet", "1/realisations.parquet"):
         (tmp_path / name).unlink()
     proc = subprocess.run([sys.executable, "-m", "tmem.summarise", str(tmp_path)],

@@ -21,15 +21,18 @@ __all__ = ["CONFIG_DIR", "Result", "load_config", "simulate", "simulate_batch"]
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "conf"
 
 
-def load_config(overrides: list[str] | None = None) -> DictConfig:
-    """Compose the package's Hydra config with command-line style ``overrides``."""
+def load_config(overrides: list[str] | None = None, hydra: bool = False) -> DictConfig:
+    """Compose the package's Hydra config with command-line style ``overrides``
+    (``hydra``: keep Hydra's own node, ``cfg.hydra``)."""
     from hydra import compose, initialize_config_dir
 
     from tmem.config import register
 
     register()
     with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
-        return compose(config_name="config", overrides=list(overrides or []))
+        return compose(
+            config_name="config", overrides=list(overrides or []), return_hydra_config=hydra
+        )
 
 
 def simulate(cfg: DictConfig, realisation: int = 0, irregularity=None) -> Result:
@@ -42,26 +45,32 @@ def simulate(cfg: DictConfig, realisation: int = 0, irregularity=None) -> Result
     """
     from tmem.config import build, irregularity_profile
     from tmem.solve.reference import ReferenceEngine
+    from tmem.study import newton_keys
 
     model, plan = build(cfg)
     if irregularity is None:
         irregularity = irregularity_profile(cfg, realisation, plan, model)
-    if cfg.engine == "reference" or not _is_sampled(irregularity):
-        engine = ReferenceEngine(model, plan, cfg.solver.newton_tol, cfg.solver.newton_max_iter)
-        return engine.run(irregularity, x_start=float(cfg.simulation.x_start))
-    engine = _batched_engine(cfg, model, plan, 1, [realisation], irregularity)
-    return engine.run([realisation], [irregularity]).records[realisation]
+    with newton_keys(cfg):
+        if cfg.engine == "reference" or not _is_sampled(irregularity):
+            s = cfg.solver
+            engine = ReferenceEngine(model, plan, s.newton_tol, s.newton_max_iter)
+            return engine.run(irregularity, x_start=model.track.x_start)
+        engine = _batched_engine(cfg, model, plan, 1, [realisation], irregularity)
+        return engine.run([realisation], [irregularity]).records[realisation]
 
 
 def simulate_batch(cfg: DictConfig, realisations):
-    """Metrics of several realisations with the batched engine (SPEC 7 names), and the
-    full Results of those listed in ``cfg.record``: a
-    :class:`~tmem.solve.batched.BatchOutput`. Realisation ``i`` uses the profile of
-    ``(cfg.seed, i)``; its numbers do not depend on the rest of the batch."""
+    """Metrics of any number of realisations with the configured engine (SPEC 7 names),
+    and the full Results of those listed in ``cfg.record``: a
+    :class:`~tmem.solve.batched.BatchOutput`, in ``solver.batch_size`` batches.
+    Realisation ``i`` uses the profile of ``(cfg.seed, i)`` (with common random numbers;
+    see :func:`tmem.grid.stream_seed`); its numbers do not depend on the rest of the
+    batch."""
     from tmem.study import BatchRunner
 
     realisations = [int(r) for r in realisations]
-    return BatchRunner(cfg, len(realisations)).run(realisations)
+    size = max(min(int(cfg.solver.batch_size), len(realisations)), 1)
+    return BatchRunner(cfg, size).run_all(realisations)
 
 
 def _is_sampled(profile) -> bool:

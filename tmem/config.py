@@ -8,15 +8,17 @@ the key, the value and the valid range.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from hydra.core.config_store import ConfigStore
-from omegaconf import MISSING, DictConfig, ListConfig
+from omegaconf import MISSING, DictConfig, ListConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
 from tmem import irregularity
-from tmem.errors import ConfigError
+from tmem.errors import ConfigError, TmemError, TmemWarning
 from tmem.grid import stream_seed
 from tmem.model import Model
 from tmem.model.beam import Section
@@ -38,6 +40,15 @@ MIN_MARGIN = 1.0
 #: Most pad phases a plan may hold: each keeps a factorisation (about 3 MB at the default
 #: mesh), so this bounds memory (57 phases at the defaults).
 MAX_PHASES = 1000
+#: Stiffest and most damped support accepted (per pad, or per metre for mortar and
+#: subgrade). Real supports stay below 1e10 N/m and 1e6 N s/m (thesis ranges: 20-1300
+#: MN/m, 20-130 kN s/m); the tests take 1e15 N/m as rigid. Beyond these bounds the
+#: support swamps the rail in double precision: the critical speed drifts by 0.15 % at
+#: 1e20 N/m and is lost at 1e30 (and the time integration with it).
+SUPPORT_K_MAX = 1e16
+SUPPORT_C_MAX = 1e12
+#: Largest base seed: seeds are stored as 64-bit integers.
+MAX_SEED = 2**63 - 1
 
 
 @dataclass
@@ -192,14 +203,51 @@ def register() -> None:
     cs.store(group="solver", name="solver_schema", node=SolverConfig)
 
 
+def validated(plain: dict, source: str) -> DictConfig:
+    """A stored config (plain data) merged into the schema, the statistics range-checked:
+    an unknown key or a value of the wrong type raises a one-line
+    :class:`~tmem.errors.TmemError` naming ``source`` and the key."""
+    vehicles = {"half_car": HalfCarConfig, "moving_load": MovingLoadConfig}
+    try:
+        cfg = OmegaConf.merge(OmegaConf.structured(TmemConfig), plain)
+        schema = vehicles.get(OmegaConf.select(cfg, "vehicle.type"), HalfCarConfig)
+        cfg.vehicle = OmegaConf.merge(OmegaConf.structured(schema), cfg.vehicle)
+        cfg.irregularity = OmegaConf.merge(
+            OmegaConf.structured(IrregularityConfig), cfg.irregularity
+        )
+        OmegaConf.to_container(cfg, resolve=True)  # every value converted to its type now
+    except OmegaConfBaseException as err:
+        reason = str(err).splitlines()[0].replace("\\${", "${")
+        key = getattr(err, "full_key", None)
+        raise TmemError(f"{source}: {key}: {reason}" if key else f"{source}: {reason}") from None
+    try:
+        check_statistics(cfg)
+    except ConfigError as err:
+        raise TmemError(f"{source}: {err}") from None
+    return cfg
+
+
 # -- validation helpers ------------------------------------------------------------------
-def positive(cfg, key: str, unit: str, allow_zero: bool = False) -> float:
-    """``cfg[key]`` as a float that must be > 0 (or >= 0); the key is dotted from the root."""
+def positive(cfg, key: str, unit: str, allow_zero: bool = False, upper: float | None = None):
+    """``cfg[key]`` as a float that must be > 0 (or >= 0) and at most ``upper``; the key
+    is dotted from the root."""
     value = _get(cfg, key)
     ok = value >= 0 if allow_zero else value > 0
+    if upper is not None:
+        ok = ok and value <= upper
     if not np.isfinite(value) or not ok:
-        bound = ">= 0" if allow_zero else "> 0"
+        if upper is not None:
+            bound = f"in {'[' if allow_zero else '('}0, {upper:g}]"
+        else:
+            bound = ">= 0" if allow_zero else "> 0"
         raise ConfigError(key, value, f"must be {bound} ({unit})")
+    return float(value)
+
+
+def finite(cfg, key: str, unit: str) -> float:
+    value = _get(cfg, key)
+    if not np.isfinite(value):
+        raise ConfigError(key, value, f"must be a finite number ({unit})")
     return float(value)
 
 
@@ -251,8 +299,8 @@ def track_params(cfg) -> TrackParams:
 
     def support(key: str, unit: str) -> Support:
         return Support(
-            positive(cfg, f"{key}.k", f"N/m {unit}"),
-            positive(cfg, f"{key}.c", f"N s/m {unit}", allow_zero=True),
+            positive(cfg, f"{key}.k", f"N/m {unit}", upper=SUPPORT_K_MAX),
+            positive(cfg, f"{key}.c", f"N s/m {unit}", allow_zero=True, upper=SUPPORT_C_MAX),
         )
 
     return TrackParams(
@@ -303,6 +351,11 @@ def build(cfg: DictConfig) -> tuple[Model, Plan]:
     V = speed(cfg)
     params = track_params(cfg)
     v_cr = critical_speed(params)
+    if not v_cr > 0.0:
+        raise TmemError(
+            f"track: the critical speed computed from track.* is {v_cr} m/s; a layer's "
+            "rho, E, area or inertia is outside its physical range"
+        )
     if V >= v_cr:
         raise ConfigError(
             "speed_kmh",
@@ -329,8 +382,8 @@ def build(cfg: DictConfig) -> tuple[Model, Plan]:
             le,
             f"must be <= track.pad.spacing = {params.pad_spacing} m",
         )
-    sim = cfg.simulation
-    track = Track(params, build_mesh(positions, length, le), V, float(sim.x_start))
+    x_start = finite(cfg, "simulation.x_start", "m")
+    track = Track(params, build_mesh(positions, length, le), V, x_start)
     model = (
         Model(track, vehicle=body, contact=contact)
         if contact is not None
@@ -364,10 +417,46 @@ def build(cfg: DictConfig) -> tuple[Model, Plan]:
             raise ConfigError(f"solver.{key}", solver[key], f"must be >= {low}")
     choice(cfg, "solver.arch", ARCHS)
     choice(cfg, "solver.precision", PRECISIONS)
-    if cfg.seed < 0:
-        raise ConfigError("seed", cfg.seed, "must be >= 0")
+    if not 0 <= cfg.seed <= MAX_SEED:
+        raise ConfigError("seed", cfg.seed, f"must be in 0..{MAX_SEED} (2^63 - 1)")
+    n = int(cfg.n_realisations)
+    if any(not 0 <= r < n for r in cfg.record):
+        raise ConfigError(
+            "record", list(cfg.record), f"each must be a realisation of the study, 0..{n - 1}"
+        )
+    if contact is not None and cfg.irregularity.type != "none":
+        check_ramp(plan)
     check_statistics(cfg)
     return model, plan
+
+
+def check_ramp(plan: Plan) -> None:
+    """The irregularity must be fully in before the run ends, and its start-up impact
+    not recorded: refuse a ramp as long as the run, or no ramp and no lead-in; warn when
+    the recording starts during the ramp."""
+    run = plan.lead_in + plan.travel
+    if plan.ramp >= run:
+        raise ConfigError(
+            "simulation.ramp",
+            plan.ramp,
+            f"must be < simulation.lead_in + simulation.travel = {run:g} m: the "
+            "irregularity would never be fully in",
+        )
+    if plan.ramp == 0.0 and plan.lead_in == 0.0:
+        raise ConfigError(
+            "simulation.ramp",
+            0.0,
+            "must be > 0 when simulation.lead_in = 0: the irregularity would step in at "
+            "t = 0 and its impact be recorded (give a ramp, e.g. 10 m, or a lead-in)",
+        )
+    if plan.ramp > plan.lead_in:
+        warnings.warn(
+            f"simulation.ramp={plan.ramp:g} m exceeds simulation.lead_in={plan.lead_in:g} m: "
+            f"the first {plan.ramp - plan.lead_in:g} m recorded see the irregularity "
+            "still ramping in",
+            TmemWarning,
+            stacklevel=3,
+        )
 
 
 def check_statistics(cfg) -> None:
@@ -389,13 +478,17 @@ def check_statistics(cfg) -> None:
             )
 
 
-def irregularity_profile(cfg, realisation: int, plan: Plan, model: Model):
-    """The configured irregularity of one realisation as a callable ``z(x)``, or None.
-
-    The profile covers every ground position a wheel reaches during the run.
-    """
+def run_profiles(cfg, model: Model, plan: Plan, seed: int, realisations) -> list:
+    """The configured irregularity of each realisation (a :class:`Profile` ``z(x)``, or
+    None), covering every ground position a wheel reaches during the run."""
     r = model.wheel_positions
-    x0 = float(cfg.simulation.x_start) + r.min()
-    length = r.max() - r.min() + plan.speed * plan.time(plan.n_steps) + 1.0
+    x0 = model.track.x_start + r.min()
+    length = r.max() - r.min() + plan.speed * plan.time(plan.n_steps)
+    return irregularity.profiles(cfg, length, seed, realisations, x0=x0)
+
+
+def irregularity_profile(cfg, realisation: int, plan: Plan, model: Model):
+    """The profile of one realisation outside a sweep (stream ``(cfg.seed, realisation)``
+    under common random numbers)."""
     seed = stream_seed(cfg.seed, {}, cfg.crn)
-    return irregularity.profiles(cfg, length, seed, [realisation], x0=x0)[0]
+    return run_profiles(cfg, model, plan, seed, [realisation])[0]

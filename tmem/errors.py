@@ -17,3 +17,7 @@ class ConfigError(TmemError):
 
 class ConvergenceError(TmemError):
     """Newton-Raphson did not converge."""
+
+
+class TmemWarning(UserWarning):
+    """A questionable but runnable input; the command line prints it as one line."""

@@ -10,22 +10,32 @@ from __future__ import annotations
 
 import re
 import sys
+import warnings
+from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.errors import HydraException
+from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 import tmem
 from tmem.config import register
-from tmem.errors import TmemError
+from tmem.errors import TmemError, TmemWarning
 from tmem.grid import grid_point
 from tmem.report import console_table
-from tmem.study import run_study
+from tmem.store import check_writable
+from tmem.study import prepare, run_study
 
 register()
+
+#: Hydra's flags that print something instead of running a study.
+INFO_FLAGS = ("--cfg", "-c", "--info", "-i", "--help", "-h", "--hydra-help", "--resolve",
+              "--shell-completion", "-sc")  # fmt: skip
+#: Run directories that existed before this command (a refused run leaves them).
+EXISTED: set[str] = set()
 
 
 @hydra.main(config_path=str(tmem.CONFIG_DIR), config_name="config", version_base=None)
@@ -36,10 +46,24 @@ def main(cfg: DictConfig) -> None:
         point = grid_point(list(hc.overrides.task), cfg)
         summary = run_study(cfg, run_dir, point)
     except TmemError as err:
+        # Hydra made the run directory; a refused run leaves none behind.
+        if str(Path(run_dir).absolute()) not in EXISTED and not any(Path(run_dir).iterdir()):
+            Path(run_dir).rmdir()
         print(f"tmem: error: {err}", file=sys.stderr)
         sys.exit(2)
     print(console_table(summary, cfg.statistics.confidence))
     print(f"\n{cfg.n_realisations} realisations; results in {run_dir} (report.md, recording.rrd)")
+
+
+def show_warning(message, category, filename, lineno, file=None, line=None):
+    """Warnings of tmem as one line on stderr; others as Python shows them."""
+    if issubclass(category, TmemWarning):
+        print(f"tmem: warning: {message}", file=sys.stderr)
+    else:
+        _show_warning(message, category, filename, lineno, file, line)
+
+
+_show_warning = warnings.showwarning
 
 
 def one_line(err: Exception) -> str:
@@ -82,18 +106,47 @@ def first_point(argv: list[str]) -> list[str]:
     return out
 
 
+def run_directory(argv: list[str], overrides: list[str]) -> tuple[str, str]:
+    """``(key, path)`` of the directory Hydra will create: ``hydra.sweep.dir`` for a
+    multirun (``-m``, or a ``+sweep=`` that sets it), else ``hydra.run.dir``."""
+    from hydra.core.utils import setup_globals
+
+    setup_globals()  # Hydra's ${now:...} in the default directories
+    keys = ("hydra.run.dir=", "hydra.sweep.dir=", "hydra.mode=")
+    cfg = tmem.load_config([*overrides, *(a for a in argv if a.startswith(keys))], hydra=True)
+    multirun = "-m" in argv or "--multirun" in argv or cfg.hydra.mode == RunMode.MULTIRUN
+    key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
+    return key, str(OmegaConf.select(cfg, key))
+
+
 def check_overrides(argv: list[str]) -> None:
-    """Compose the config once before Hydra does, so that a bad override (unknown key,
-    wrong type, unknown group option) is reported in one line, exit status 2. A multirun
-    is checked at the first value of each swept key."""
+    """Compose and check the config once before Hydra starts, so that a bad override
+    (unknown key, wrong type, unknown group option) or a refused study (a value out of
+    range, an irregularity file, the run directory, the size of the study) is reported in
+    one line, exit status 2, with nothing written. A multirun is checked at the first
+    value of each swept key."""
+    overrides = first_point(argv)
     try:
-        tmem.load_config(first_point(argv))
+        cfg = tmem.load_config(overrides)
     except (HydraException, OmegaConfBaseException) as err:
         text = one_line(err)
         print(f"tmem: error: {text}{valid_keys(text)}", file=sys.stderr)
         sys.exit(2)
+    if any(a in INFO_FLAGS for a in argv):
+        return
+    try:
+        key, run_dir = run_directory(argv, overrides)
+        check_writable(run_dir, key)
+        # A sweep's jobs check their own directories (a +sweep= grid is not in argv).
+        prepare(cfg, run_dir, grid_point(overrides, cfg))
+    except TmemError as err:
+        print(f"tmem: error: {err}", file=sys.stderr)
+        sys.exit(2)
+    if Path(run_dir).exists():
+        EXISTED.add(str(Path(run_dir).absolute()))
 
 
 if __name__ == "__main__":
+    warnings.showwarning = show_warning
     check_overrides(sys.argv[1:])
     main()

@@ -5,8 +5,10 @@ Names (SI): ``rail_displacement_max``, ``slab_displacement_max``,
 steps); with a vehicle also ``contact_force_max``, ``contact_force_min`` (N, over all
 wheels) and per wheel ``contact_force_max_j``, ``contact_force_min_j``,
 ``unloaded_steps_j`` (``j`` = 1..4); ``unloaded_steps`` and ``unloaded_time`` (s) summed
-over wheels; ``unloading_rate`` ``max_j (P0_j - min F_j) / P0_j`` with ``P0_j`` the static
-wheel load; ``carbody_acc_max`` and ``carbody_acc_rms`` (m/s^2).
+over wheels (two wheels off for one step count two steps), ``unloaded_time_any`` (s) the
+time during which at least one wheel is off; ``unloading_rate``
+``max_j (P0_j - min F_j) / P0_j`` with ``P0_j`` the static wheel load;
+``carbody_acc_max`` and ``carbody_acc_rms`` (m/s^2).
 
 The car-body acceleration is taken from the car body's equation of motion at the new
 step, ``a = (f_g - (C_U V)_body - (K_U Z)_body) / m_v`` (no contact force acts on the car
@@ -44,6 +46,7 @@ class MetricsAccumulator:
         self.f_max = np.full(n_wheels, -np.inf)
         self.f_min = np.full(n_wheels, np.inf)
         self.unloaded = np.zeros(n_wheels, dtype=np.int64)
+        self.unloaded_any = 0
         self.acc_max = 0.0
         self.acc_sq = 0.0
         self.n = 0
@@ -57,6 +60,7 @@ class MetricsAccumulator:
             self.f_max = np.maximum(self.f_max, forces)
             self.f_min = np.minimum(self.f_min, forces)
             self.unloaded += forces <= 0.0
+            self.unloaded_any += int(np.any(forces <= 0.0))
             self.acc_max = max(self.acc_max, abs(carbody_acc))
             self.acc_sq += carbody_acc**2
 
@@ -66,6 +70,7 @@ class MetricsAccumulator:
             self.f_max,
             self.f_min,
             self.unloaded,
+            self.unloaded_any,
             self.acc_max,
             self.acc_sq,
             self.n,
@@ -75,11 +80,12 @@ class MetricsAccumulator:
 
 
 def metrics_from_reductions(
-    layer_min, f_max, f_min, unloaded, acc_max, acc_sq, n, static_loads, dt
+    layer_min, f_max, f_min, unloaded, unloaded_any, acc_max, acc_sq, n, static_loads, dt
 ) -> dict[str, float]:
     """SPEC 7 metrics of one realisation from its running reductions over ``n`` recorded
     steps: minimum deflection per layer (m), per-wheel max/min force (N) and unloaded
-    step count, max |car-body acceleration| and the sum of its squares."""
+    step count, the count of steps with any wheel unloaded, max |car-body acceleration|
+    and the sum of its squares."""
     if n == 0:
         raise ValueError("no step fell in the measurement window")
     out = {name: float(-v) for name, v in zip(LAYER_METRICS, layer_min)}
@@ -93,8 +99,19 @@ def metrics_from_reductions(
             out[f"unloaded_steps_{j + 1}"] = int(unloaded[j])
         out["unloaded_steps"] = int(np.sum(unloaded))
         out["unloaded_time"] = float(np.sum(unloaded) * dt)
+        out["unloaded_time_any"] = float(unloaded_any * dt)
         rate = (np.asarray(static_loads) - np.asarray(f_min)) / np.asarray(static_loads)
         out["unloading_rate"] = float(rate.max())
         out["carbody_acc_max"] = float(acc_max)
         out["carbody_acc_rms"] = float(np.sqrt(acc_sq / n))
     return out
+
+
+def metric_names(n_wheels: int) -> list[str]:
+    """The metric names of a realisation with ``n_wheels`` wheels, in their stored order
+    (those :func:`metrics_from_reductions` returns)."""
+    ones = np.ones(n_wheels)
+    return list(
+        metrics_from_reductions(np.zeros(3), ones, ones, np.zeros(n_wheels, int), 0, 0.0, 0.0,
+                                1, ones, 1.0)
+    )  # fmt: skip

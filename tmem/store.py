@@ -19,13 +19,16 @@ there (and removes the temporary files of the killed run).
 from __future__ import annotations
 
 import os
+import tempfile
+import warnings
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import yaml
 from omegaconf import DictConfig, OmegaConf
 
-from tmem.errors import TmemError
+from tmem.errors import TmemError, TmemWarning
 
 #: Keys that may differ between a run and its resume (they do not change the rows).
 RESUME_FREE = ("hydra", "statistics")
@@ -44,38 +47,82 @@ def atomic_write(path, write) -> None:
 
 
 class Store:
-    """The results of one study in ``run_dir``."""
+    """The results of one study in ``run_dir``. Refuses (before writing anything) a
+    directory that holds results of another config."""
 
     def __init__(self, run_dir, cfg: DictConfig, point: dict | None = None):
         self.dir = Path(run_dir)
         self.batches = self.dir / "batches"
         self.records = self.dir / "records"
         self.point = dict(point or {})
+        check_compatible(self.dir, cfg)
         for folder in (self.batches, self.records):
             folder.mkdir(parents=True, exist_ok=True)
         for folder in (self.dir, self.batches, self.records, self.dir / "figures"):
             for stale in folder.glob(".*.tmp-*"):  # a killed run's temporaries
                 stale.unlink()
-        cfg_path = self.dir / "config.yaml"
-        if cfg_path.exists() and any(self.batches.glob("batch_*.parquet")):
-            if _comparable(OmegaConf.load(cfg_path)) != _comparable(cfg):
-                raise TmemError(
-                    f"{self.dir}: holds results of a different config; "
-                    "choose another run directory (hydra.run.dir=...) to start afresh"
-                )
         text = OmegaConf.to_yaml(_without(cfg, ("hydra",)))
-        atomic_write(cfg_path, lambda p: p.write_text(text))
+        atomic_write(self.dir / "config.yaml", lambda p: p.write_text(text))
         point_text = OmegaConf.to_yaml(OmegaConf.create(self.point))
         atomic_write(self.dir / "point.yaml", lambda p: p.write_text(point_text))
 
     def batch_path(self, index: int) -> Path:
         return self.batches / f"batch_{index:05d}.parquet"
 
-    def has_batch(self, index: int) -> bool:
-        return self.batch_path(index).exists()
+    def record_path(self, realisation: int) -> Path:
+        return self.records / f"realisation_{realisation:05d}.parquet"
+
+    def finished(self, plan, columns: list[str], record) -> set[int]:
+        """Indices of the complete batches of ``plan`` (:class:`BatchPlan`): readable,
+        with the expected realisations and ``columns``, and the records of the
+        realisations of ``record`` they hold. A damaged batch is named in one warning
+        and removed, so that it is computed again."""
+        record = set(int(r) for r in record)
+        done = set()
+        for path in sorted(self.batches.glob("batch_*.parquet")):
+            k = int(path.stem.split("_")[1])
+            problem = self._problem(path, plan, k, columns, record)
+            if problem is None:
+                done.add(k)
+                continue
+            warnings.warn(
+                f"{path}: {problem}; computing this batch again", TmemWarning, stacklevel=2
+            )
+            path.unlink()
+        return done
+
+    def _problem(self, path: Path, plan, k: int, columns, record) -> str | None:
+        if not 0 <= k < plan.n_batches:
+            return f"not a batch of this study ({plan.n_batches} batches)"
+        try:
+            rows = pd.read_parquet(path)
+        except Exception as err:  # any failure to read (truncated, not parquet...) is damage
+            return f"damaged, unreadable ({type(err).__name__})"
+        if list(rows.columns) != columns:
+            return "damaged, its columns are not this study's"
+        expected = plan.batch(k)
+        if rows["realisation"].tolist() != expected:
+            return f"damaged, it should hold realisations {expected[0]}..{expected[-1]}"
+        for r in record.intersection(expected):
+            try:
+                pd.read_parquet(self.record_path(r), columns=["t"])
+            except Exception:  # missing or unreadable: the batch is recomputed with it
+                return f"the record of realisation {r} is missing or damaged"
+        return None
 
     def write_batch(self, index: int, rows: pd.DataFrame) -> None:
         atomic_write(self.batch_path(index), lambda p: rows.to_parquet(p, index=False))
+
+    def discard(self) -> None:
+        """Remove what this store wrote, when it holds no batch (a run that failed before
+        its first batch leaves the directory as it found it)."""
+        if any(self.batches.glob("batch_*.parquet")):
+            return
+        for name in ("config.yaml", "point.yaml"):
+            (self.dir / name).unlink(missing_ok=True)
+        for folder in (self.batches, self.records):
+            if folder.is_dir() and not any(folder.iterdir()):
+                folder.rmdir()
 
     def write_record(self, realisation: int, result) -> None:
         """Time series of one recorded realisation (a :class:`~tmem.result.Result`)."""
@@ -85,19 +132,18 @@ class Store:
             for j in range(values.shape[1] if values.ndim == 2 else 0):
                 columns[f"{name}_{j + 1}"] = values[:, j]
         frame = pd.DataFrame(columns)
-        path = self.records / f"realisation_{realisation:05d}.parquet"
-        atomic_write(path, lambda p: frame.to_parquet(p, index=False))
+        atomic_write(self.record_path(realisation), lambda p: frame.to_parquet(p, index=False))
 
     def recorded(self) -> dict[int, pd.DataFrame]:
         """The stored time series, by realisation."""
-        return {int(f.stem.split("_")[1]): pd.read_parquet(f)
+        return {int(f.stem.split("_")[1]): _read(f)
                 for f in sorted(self.records.glob("realisation_*.parquet"))}  # fmt: skip
 
     def rows(self) -> pd.DataFrame:
         files = sorted(self.batches.glob("batch_*.parquet"))
         if not files:
             return pd.DataFrame()
-        df = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
+        df = pd.concat([_read(f) for f in files], ignore_index=True)
         return df.sort_values("realisation", ignore_index=True)
 
     def write_results(self, rows: pd.DataFrame, summary: pd.DataFrame) -> None:
@@ -106,10 +152,61 @@ class Store:
         atomic_write(self.dir / "summary.csv", lambda p: summary.to_csv(p, index=False))
 
 
+def _read(path: Path) -> pd.DataFrame:
+    try:
+        return pd.read_parquet(path)
+    except Exception as err:  # any failure to read is a damaged file
+        raise TmemError(
+            f"{path}: damaged ({type(err).__name__}); rerun the study with the same "
+            "directory to compute it again"
+        ) from None
+
+
+def check_compatible(run_dir: Path, cfg: DictConfig) -> None:
+    """Refuse ``run_dir`` if it holds batches of a config other than ``cfg`` (up to the
+    keys a resume may change)."""
+    run_dir = Path(run_dir)
+    if (run_dir / "config.yaml").exists() and any((run_dir / "batches").glob("batch_*.parquet")):
+        if _comparable(read_config(run_dir)) != _comparable(cfg):
+            raise TmemError(
+                f"{run_dir}: holds results of a different config; "
+                "choose another run directory (hydra.run.dir=...) to start afresh"
+            )
+
+
+def check_writable(path, key: str) -> None:
+    """Refuse a run directory that is a file, lies under a file, or cannot be written."""
+    path = Path(path).absolute()
+    existing = path
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise TmemError(f"{key}={str(path)!r}: {existing} is a file, not a directory")
+    try:
+        with tempfile.TemporaryFile(dir=existing):
+            pass
+    except OSError as err:
+        raise TmemError(
+            f"{key}={str(path)!r}: cannot write in {existing} ({err.strerror})"
+        ) from None
+
+
 def read_point(run_dir) -> dict:
-    """The grid point stored in ``run_dir`` (``{}`` if none)."""
+    """The grid point stored in ``run_dir`` (``{}`` if none), as plain data."""
     path = Path(run_dir) / "point.yaml"
-    return dict(OmegaConf.to_container(OmegaConf.load(path))) if path.exists() else {}
+    if not path.exists():
+        return {}
+    point = _load_yaml(path)
+    if not isinstance(point, dict):
+        raise TmemError(f"{path}: not a grid point (a mapping of keys)")
+    return point
+
+
+def _load_yaml(path: Path):
+    try:
+        return yaml.safe_load(path.read_text())
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as err:
+        raise TmemError(f"{path}: not readable YAML ({type(err).__name__})") from None
 
 
 def metric_columns(rows: pd.DataFrame, point: dict) -> list[str]:
@@ -118,8 +215,25 @@ def metric_columns(rows: pd.DataFrame, point: dict) -> list[str]:
 
 
 def read_config(run_dir) -> DictConfig:
-    """The config a run directory was made with."""
-    return OmegaConf.load(Path(run_dir) / "config.yaml")
+    """The config a run directory was made with, checked against the schema. Loaded
+    literally: an interpolation (``${oc.env:...}``) found in it stays text and is never
+    resolved (stored configs are written resolved, so none is expected)."""
+    from tmem.config import validated
+
+    path = Path(run_dir) / "config.yaml"
+    plain = _load_yaml(path)
+    if not isinstance(plain, dict):
+        raise TmemError(f"{path}: not a config (a mapping of keys)")
+    return validated(_literal(plain), str(path))
+
+
+def _literal(node):
+    """``node`` with every ``${`` escaped, so OmegaConf reads it as text."""
+    if isinstance(node, dict):
+        return {k: _literal(v) for k, v in node.items()}
+    if isinstance(node, list):
+        return [_literal(v) for v in node]
+    return node.replace("${", "\\${") if isinstance(node, str) else node
 
 
 def _comparable(cfg: DictConfig) -> DictConfig:

@@ -3,53 +3,167 @@ summarised (SPEC 7 statistics), reported and recorded."""
 
 from __future__ import annotations
 
+import os
+import shutil
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 from omegaconf import DictConfig
 from tqdm import tqdm
 
 from tmem import stats
-from tmem.config import build
-from tmem.errors import TmemError
+from tmem.config import build, run_profiles
+from tmem.errors import ConfigError, ConvergenceError, TmemError
 from tmem.grid import stream_seed
-from tmem.irregularity import profiles
-from tmem.store import Store, metric_columns, read_config, read_point
+from tmem.metrics import metric_names
+from tmem.store import ID_COLUMNS, Store, check_compatible, metric_columns, read_config, read_point
+
+#: Bytes per stored value while a study is summarised: float64, held about four times
+#: over (the batches read, their concatenation, the sorted rows, the written table).
+SUMMARY_BYTES_PER_VALUE = 4 * 8
+#: Disk taken by one batch file beyond its rows, and by a row in the batch file and again
+#: in ``realisations.parquet`` (parquet with 25 columns, measured: 17 KB and 240 B).
+BATCH_FILE_BYTES = 16 * 1024
+ROW_DISK_BYTES = 2 * 256
+
+
+@dataclass(frozen=True)
+class BatchPlan:
+    """Realisations ``0 .. n-1`` in consecutive batches of ``size``, made on demand."""
+
+    n: int
+    size: int
+
+    @property
+    def n_batches(self) -> int:
+        return -(-self.n // self.size)
+
+    def batch(self, k: int) -> list[int]:
+        return list(range(k * self.size, min((k + 1) * self.size, self.n)))
+
+    def count(self, batches) -> int:
+        """Realisations in the batches ``batches`` (indices)."""
+        return sum(min(self.size, self.n - k * self.size) for k in batches)
+
+
+@contextmanager
+def newton_keys(cfg: DictConfig):
+    """Name the config keys that govern Newton when it does not converge."""
+    try:
+        yield
+    except ConvergenceError as err:
+        raise ConvergenceError(
+            f"solver.newton_max_iter={cfg.solver.newton_max_iter}: {err}; raise it, or "
+            "lower solver.dt_max"
+        ) from None
 
 
 class BatchRunner:
-    """One batched engine for a scenario, reused for every batch of realisations.
+    """One engine for a scenario (``cfg.engine``), reused for every batch of realisations.
 
     Realisation ``i`` draws its profile from ``(seed, i)``; ``seed`` defaults to the
-    stream of ``cfg`` outside a sweep (see :func:`tmem.grid.stream_seed`)."""
+    stream of ``cfg`` outside a sweep (see :func:`tmem.grid.stream_seed`). The batched
+    engine integrates a batch at once; the reference engine runs its realisations one
+    after another, with the same rows and records."""
 
     def __init__(self, cfg: DictConfig, batch_size: int | None = None, seed: int | None = None):
         self.cfg = cfg
         self.seed = stream_seed(cfg.seed, {}, cfg.crn) if seed is None else int(seed)
         self.model, self.plan = build(cfg)
         self.batch_size = int(batch_size or cfg.solver.batch_size)
-        r = self.model.wheel_positions
-        self.x0 = float(cfg.simulation.x_start) + r.min()
-        self.length = r.max() - r.min() + self.plan.speed * self.plan.time(self.plan.n_steps) + 1
+        self.record = [int(r) for r in cfg.record]
         self.engine = None
         # Validate the irregularity (files, band, spacing) before any work starts.
-        profiles(cfg, self.length, self.seed, [0], x0=self.x0)
+        run_profiles(cfg, self.model, self.plan, self.seed, [0])
 
     def run(self, realisations):
         """Integrate up to ``batch_size`` realisations: a :class:`BatchOutput`."""
-        from tmem import _batched_engine
+        realisations = [int(r) for r in realisations]
+        profs = run_profiles(self.cfg, self.model, self.plan, self.seed, realisations)
+        with newton_keys(self.cfg):
+            if self.cfg.engine == "reference":
+                return self._run_reference(realisations, profs)
+            if self.engine is None:
+                from tmem import _batched_engine
 
-        cfg = self.cfg
-        profs = profiles(cfg, self.length, self.seed, realisations, x0=self.x0)
+                self.engine = _batched_engine(
+                    self.cfg, self.model, self.plan, self.batch_size, self.record, profs[0]
+                )
+            return self.engine.run(realisations, profs)
+
+    def run_all(self, realisations):
+        """Any number of realisations, in batches: one :class:`BatchOutput`."""
+        from tmem.solve.batched import BatchOutput
+
+        realisations = [int(r) for r in realisations]
+        size = self.batch_size
+        outs = [self.run(realisations[i : i + size]) for i in range(0, len(realisations), size)]
+        return BatchOutput(
+            [m for out in outs for m in out.metrics],
+            {r: res for out in outs for r, res in out.records.items()},
+        )
+
+    def _run_reference(self, realisations, profs):
+        from tmem.solve.batched import BatchOutput
+        from tmem.solve.reference import ReferenceEngine
+
         if self.engine is None:
-            self.engine = _batched_engine(
-                cfg, self.model, self.plan, self.batch_size, list(cfg.record), profs[0]
+            s = self.cfg.solver
+            self.engine = ReferenceEngine(
+                self.model, self.plan, float(s.newton_tol), int(s.newton_max_iter)
             )
-        return self.engine.run(realisations, profs)
+        x_start = self.model.track.x_start
+        results = {r: self.engine.run(p, x_start=x_start) for r, p in zip(realisations, profs)}
+        return BatchOutput(
+            [res.metrics for res in results.values()],
+            {r: res for r, res in results.items() if r in self.record},
+        )
+
+    def columns(self, point: dict) -> list[str]:
+        """The columns of a stored row: grid coordinates, identifiers, metrics."""
+        return [*point, *ID_COLUMNS, *metric_names(self.model.n_wheels)]
 
 
-def batches(n: int, size: int) -> list[list[int]]:
-    """Realisation indices ``0 .. n-1`` in consecutive batches of ``size``."""
-    return [list(range(s, min(s + size, n))) for s in range(0, n, size)]
+def check_capacity(cfg: DictConfig, run_dir, n_columns: int) -> None:
+    """Refuse a study whose rows cannot be summarised in this machine's memory, or
+    stored on the disk of ``run_dir``."""
+    n = int(cfg.n_realisations)
+    memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    need = n * n_columns * SUMMARY_BYTES_PER_VALUE
+    if need > memory / 2:
+        most = int(memory / 2 / (n_columns * SUMMARY_BYTES_PER_VALUE))
+        raise ConfigError(
+            "n_realisations",
+            n,
+            f"summarising {n} realisations needs about {need / 2**30:.0f} GiB, more than "
+            f"half of this machine's {memory / 2**30:.0f} GiB of memory: at most {most} here",
+        )
+    plan = BatchPlan(n, int(cfg.solver.batch_size))
+    disk_need = plan.n_batches * BATCH_FILE_BYTES + n * ROW_DISK_BYTES
+    existing = Path(run_dir).absolute()
+    while not existing.exists():
+        existing = existing.parent
+    free = shutil.disk_usage(existing).free
+    if disk_need > free:
+        raise ConfigError(
+            "n_realisations",
+            n,
+            f"its results need about {disk_need / 2**30:.1f} GiB on disk, more than the "
+            f"{free / 2**30:.1f} GiB free under {existing}",
+        )
+
+
+def prepare(cfg: DictConfig, run_dir, point: dict | None = None) -> BatchRunner:
+    """Every check a study makes before it writes anything: the config, the
+    irregularity, the size of the study, the run directory. Returns the runner."""
+    point = dict(point or {})
+    runner = BatchRunner(cfg, seed=stream_seed(cfg.seed, point, cfg.crn))
+    check_capacity(cfg, run_dir, len(runner.columns(point)))
+    check_compatible(Path(run_dir), cfg)
+    return runner
 
 
 def summarise(rows: pd.DataFrame, point: dict, cfg: DictConfig) -> pd.DataFrame:
@@ -74,36 +188,39 @@ def summarise(rows: pd.DataFrame, point: dict, cfg: DictConfig) -> pd.DataFrame:
 
 def run_study(cfg: DictConfig, run_dir, point: dict | None = None, progress: bool = True):
     """Run (or resume) the study of ``cfg`` at grid ``point`` in ``run_dir``; returns the
-    summary table. The config is validated before anything is written to ``run_dir``."""
+    summary table. The config is validated before anything is written to ``run_dir``, and
+    a run that fails before its first batch is stored leaves ``run_dir`` as it was."""
     point = dict(point or {})
-    seed = stream_seed(cfg.seed, point, cfg.crn)
-    runner = BatchRunner(cfg, seed=seed)
+    runner = prepare(cfg, run_dir, point)
     store = Store(run_dir, cfg, point)
-    todo = [
-        (k, b)
-        for k, b in enumerate(batches(int(cfg.n_realisations), int(cfg.solver.batch_size)))
-        if not store.has_batch(k)
-    ]
-    done = int(cfg.n_realisations) - sum(len(b) for _, b in todo)
+    plan = BatchPlan(int(cfg.n_realisations), int(cfg.solver.batch_size))
+    done = store.finished(plan, runner.columns(point), runner.record)
     bar = tqdm(
-        total=int(cfg.n_realisations),
-        initial=done,
+        total=plan.n,
+        initial=plan.count(done),
         unit="realisation",
         disable=not progress,
         desc="tmem",
     )
-    with bar:
-        for k, realisations in todo:
-            out = runner.run(realisations)
-            for r, result in out.records.items():
-                store.write_record(r, result)
-            rows = pd.DataFrame(out.metrics)
-            rows.insert(0, "seed", seed)
-            rows.insert(0, "realisation", realisations)
-            for i, (key, value) in enumerate(point.items()):
-                rows.insert(i, key, value)
-            store.write_batch(k, rows)
-            bar.update(len(realisations))
+    try:
+        with bar:
+            for k in range(plan.n_batches):
+                if k in done:
+                    continue
+                realisations = plan.batch(k)
+                out = runner.run(realisations)
+                for r, result in out.records.items():
+                    store.write_record(r, result)
+                rows = pd.DataFrame(out.metrics)
+                rows.insert(0, "seed", runner.seed)
+                rows.insert(0, "realisation", realisations)
+                for i, (key, value) in enumerate(point.items()):
+                    rows.insert(i, key, value)
+                store.write_batch(k, rows)
+                bar.update(len(realisations))
+    except TmemError:
+        store.discard()
+        raise
     return finish(run_dir, cfg)
 
 

@@ -206,6 +206,7 @@ class BatchedEngine:
         self.fmax = vec.field(shape=(nb, nw))
         self.fmin = vec.field(shape=(nb, nw))
         self.unl = vec.field(shape=(nb, nw))
+        self.unl_any = vec.field(shape=nb)
         self.amax = vec.field(shape=nb)
         self.asq = vec.field(shape=nb)
         self.failed = ti.field(ti.i32, shape=nb)
@@ -432,11 +433,15 @@ class BatchedEngine:
                     self.QU[b, k] = 2.0 * a1 * zn - s_old
                     self.ZU[b, k] = zn
                 if rec:
+                    off_any = ti.Vector.zero(self.real, L)
                     for j in ti.static(range(nw)):
                         f = self.F[b, j]
+                        off = ti.select(f <= 0.0, 1.0, 0.0)
                         self.fmax[b, j] = ti.max(self.fmax[b, j], f)
                         self.fmin[b, j] = ti.min(self.fmin[b, j], f)
-                        self.unl[b, j] += ti.select(f <= 0.0, 1.0, 0.0)
+                        self.unl[b, j] += off
+                        off_any = ti.max(off_any, off)
+                    self.unl_any[b] += off_any
                     # Car-body acceleration from its equation of motion (see metrics).
                     body = ti.static(self.body)
                     acc = ti.Vector.zero(self.real, L) + self.gu[body]
@@ -479,6 +484,7 @@ class BatchedEngine:
             self.fmax.from_numpy(np.full((nb, self.nw, L), -np.inf, npr))
             self.fmin.from_numpy(np.full((nb, self.nw, L), np.inf, npr))
             self.unl.from_numpy(np.zeros((nb, self.nw, L), npr))
+            self.unl_any.from_numpy(np.zeros((nb, L), npr))
         self.lmin.from_numpy(np.full((nb, 3, L), np.inf, npr))
         self.amax.from_numpy(np.zeros((nb, L), npr))
         self.asq.from_numpy(np.zeros((nb, L), npr))
@@ -530,6 +536,7 @@ class BatchedEngine:
         lmin = flat(self.lmin)
         fmax, fmin, unl = (flat(f) for f in (self.fmax, self.fmin, self.unl))
         amax, asq = self.amax.to_numpy().reshape(-1), self.asq.to_numpy().reshape(-1)
+        unl_any = np.rint(self.unl_any.to_numpy().reshape(-1)).astype(int)
         n_rec = len(rec_steps)
         nw = self.nw
         metrics = []
@@ -540,6 +547,7 @@ class BatchedEngine:
                     fmax[pos][:nw],
                     fmin[pos][:nw],
                     np.rint(unl[pos][:nw]).astype(int),
+                    unl_any[pos],
                     amax[pos],
                     asq[pos],
                     n_rec,

@@ -12,7 +12,13 @@ _STATE = {"key": None}
 def init_taichi(arch: str = "cpu", precision: str = "f64") -> None:
     """Initialise Taichi once per ``(arch, precision)`` with every CPU core available
     (each engine picks its thread count); a change resets Taichi, which invalidates the
-    engines built before it."""
+    engines built before it.
+
+    ``fast_math`` is off: with it, LLVM may reassociate and contract (FMA) a kernel's
+    arithmetic differently in the serial (``solver.threads=1``) and the parallel code it
+    generates, and a realisation then differs by 1e-14-1e-12 relative between thread
+    counts; without it every thread count gives the same bits (``tests/test_batched.py``).
+    """
     key = (arch, precision)
     if _STATE["key"] == key:
         return
@@ -24,6 +30,7 @@ def init_taichi(arch: str = "cpu", precision: str = "f64") -> None:
             arch=getattr(ti, arch),
             default_fp=fp,
             cpu_max_num_threads=os.cpu_count() or 1,
+            fast_math=False,
             log_level=ti.WARN,
         )
     except Exception as err:  # no such device: say so in one line

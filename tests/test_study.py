@@ -301,6 +301,28 @@ def test_killed_job_resumes_to_the_rows_of_an_uninterrupted_run(tmp_path):
     assert not list(killed.rglob(".*.tmp-*"))
 
 
+def test_interrupted_study_says_how_to_resume(tmp_path):
+    """Ctrl-C (SIGINT) after the first batch: one line saying where the stored batches are
+    and how to resume, exit status 130, no traceback; the rerun finishes the study."""
+    args = [*TINY[:3], "simulation.travel=6", "solver.lanes=4", "solver.batch_size=2",
+            "n_realisations=12", f"hydra.run.dir={tmp_path}"]  # fmt: skip
+    cmd = [sys.executable, "-m", "tmem.experiment", *args]
+    job = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    first = tmp_path / "batches" / "batch_00000.parquet"
+    deadline = time.monotonic() + 300
+    while not first.exists() and job.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    job.send_signal(signal.SIGINT)
+    _, err = job.communicate(timeout=120)
+    assert job.returncode == 130 and "Traceback" not in err, err
+    assert err.strip().splitlines()[-1] == (
+        f"tmem: interrupted; the finished batches are stored in {tmp_path}: rerun the same "
+        "command to resume"
+    )
+    assert experiment(*args).returncode == 0
+    assert len(pd.read_parquet(tmp_path / "realisations.parquet")) == 12
+
+
 def test_ray_launcher_runs_a_two_point_sweep(tmp_path):
     """Only where the heavy ``ray`` extra is installed (not in CI's ``.[test]``)."""
     pytest.importorskip("hydra_plugins.hydra_ray_launcher")

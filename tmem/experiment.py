@@ -51,6 +51,10 @@ def main(cfg: DictConfig) -> None:
             Path(run_dir).rmdir()
         print(f"tmem: error: {err}", file=sys.stderr)
         sys.exit(2)
+    except KeyboardInterrupt:
+        print(f"\ntmem: interrupted; the finished batches are stored in {run_dir}: rerun the "
+              "same command to resume", file=sys.stderr)  # fmt: skip
+        sys.exit(130)
     print(console_table(summary, cfg.statistics.confidence))
     print(f"\n{cfg.n_realisations} realisations; results in {run_dir} (report.md, recording.rrd)")
 

@@ -61,7 +61,7 @@ def memory_per_realisation(eng: BatchedEngine) -> int:
 
 def time_batched(model, plan, window, cfg, batch, threads, precision, lanes, full=False):
     profs = run_profiles(cfg, model, plan, 0, range(batch))
-    grid = (profs[0].x0, profs[0].dx, len(profs[0].z))
+    grid = profs[0].grid
     eng = FloorEngine(
         model,
         window if not full else plan,

@@ -19,7 +19,7 @@ LANES = 4  # small blocks compile fast; the arithmetic per lane is the same for 
 
 
 def engine_for(model, plan, profile, **kw):
-    grid = None if profile is None else (profile.x0, profile.dx, len(profile.z))
+    grid = None if profile is None else profile.grid
     kw.setdefault("batch_size", LANES)
     return BatchedEngine(model, plan, lanes=LANES, record=[0], profile_grid=grid, **kw)
 
@@ -58,6 +58,8 @@ AGREEMENT = {
         None,
     ),
     "crh3-lift-off": (["irregularity=chinese"], (3e-3, 1.0)),
+    # Both engines take the start position from the track (pad phase and profile).
+    "crh3-x-start": (["irregularity=chinese", "simulation.x_start=3.7"], None),
     "moving-load": (["vehicle=moving_load", "vehicle.positions=[0,2.5]",
                      "vehicle.forces=[70e3,60e3]"], None),
 }  # fmt: skip
@@ -135,7 +137,7 @@ def test_realisation_is_bit_identical_in_any_batch():
     cfg = tmem.load_config(SHORT + ["irregularity=chinese", f"solver.lanes={LANES}"])
     model, plan = build(cfg)
     profs = run_profiles(cfg, model, plan, 0, range(64))
-    grid = (profs[0].x0, profs[0].dx, len(profs[0].z))
+    grid = profs[0].grid
 
     def metrics(batch, realisations, threads):
         eng = BatchedEngine(

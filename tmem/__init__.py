@@ -54,7 +54,7 @@ def simulate(cfg: DictConfig, realisation: int = 0, irregularity=None) -> Result
         if cfg.engine == "reference" or not _is_sampled(irregularity):
             s = cfg.solver
             engine = ReferenceEngine(model, plan, s.newton_tol, s.newton_max_iter)
-            return engine.run(irregularity, x_start=model.track.x_start)
+            return engine.run(irregularity)
         engine = _batched_engine(cfg, model, plan, 1, [realisation], irregularity)
         return engine.run([realisation], [irregularity]).records[realisation]
 
@@ -83,7 +83,7 @@ def _batched_engine(cfg, model, plan, n, record, profile):
     from tmem.solve.batched import BatchedEngine
 
     s = cfg.solver
-    grid = None if profile is None else (profile.x0, profile.dx, len(profile.z))
+    grid = None if profile is None else profile.grid
     return BatchedEngine(
         model,
         plan,

@@ -115,8 +115,7 @@ class BatchRunner:
             self.engine = ReferenceEngine(
                 self.model, self.plan, float(s.newton_tol), int(s.newton_max_iter)
             )
-        x_start = self.model.track.x_start
-        results = {r: self.engine.run(p, x_start=x_start) for r, p in zip(realisations, profs)}
+        results = {r: self.engine.run(p) for r, p in zip(realisations, profs)}
         return BatchOutput(
             [res.metrics for res in results.values()],
             {r: res for r, res in results.items() if r in self.record},

@@ -41,7 +41,7 @@ def main(travel: float, realisation: int) -> pd.DataFrame:
     ref = ReferenceEngine(model, plan).run(profile)
     ref_nudged = ReferenceEngine(model, plan).run(nudged)
     ref_tight = ReferenceEngine(model, plan, newton_tol=1e-12).run(profile)
-    grid = (profile.x0, profile.dx, len(profile.z))
+    grid = profile.grid
     batched = BatchedEngine(model, plan, batch_size=4, lanes=4, record=[0], profile_grid=grid)
     got = batched.run([0], [profile]).metrics[0]
     columns = {

@@ -77,6 +77,11 @@ class Profile:
     z: np.ndarray
 
     @property
+    def grid(self) -> tuple[float, float, int]:
+        """``(x0, dx, n)``: the sample grid, as the batched engine takes it."""
+        return self.x0, self.dx, len(self.z)
+
+    @property
     def x(self) -> np.ndarray:
         return self.x0 + self.dx * np.arange(len(self.z))
 

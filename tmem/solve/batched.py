@@ -229,7 +229,7 @@ class BatchedEngine:
             return
         x0, dx, n = self.profile_grid
         for p in profiles:
-            if p is None or p.x0 != x0 or p.dx != dx or len(p.z) != n:
+            if p is None or p.grid != self.profile_grid:
                 raise ValueError(f"every profile must be sampled on x0={x0}, dx={dx}, n={n}")
         npr = np.float32 if self.precision == "f32" else np.float64
         self.prof.from_numpy(np.stack([p.z for p in profiles]).astype(npr))

@@ -101,11 +101,13 @@ class ReferenceEngine:
         Vel_new = a1 * (u_new - u) - Vel
         return u_new, Vel_new, Acc_new, F
 
-    def run(self, irregularity: Profile | None = None, x_start: float = 0.0) -> Result:
+    def run(self, irregularity: Profile | None = None) -> Result:
         """Integrate from static equilibrium; ``irregularity(x)`` gives ``z`` (m) at ground
-        positions ``x`` (m). Returns the recorded window and the metrics."""
+        positions ``x = track.x_start + r + V t`` (m). Returns the recorded window and the
+        metrics."""
         model, plan = self.model, self.plan
         track = model.track
+        x_start = track.x_start
         Z0, F_static = self.Z0, self.F0
         u = np.zeros_like(Z0)
         Vel = np.zeros_like(Z0)

@@ -8,6 +8,9 @@ import numpy as np
 
 from tmem.model.track import LAYERS
 
+#: The time series of a :class:`Result`, one column per wheel each.
+SERIES = ("contact_force", "rail_under_wheel", "wheel_displacement", "irregularity")
+
 
 @dataclass
 class Result:

@@ -28,13 +28,15 @@ from tmem.errors import ConvergenceError
 from tmem.metrics import metrics_from_reductions
 from tmem.model import Model
 from tmem.model.track import LAYERS
-from tmem.result import Result
+from tmem.result import SERIES, Result
 from tmem.solve.assembly import BW, WIDTH, TrackAssembly, band_matvec, banded_lu, solve_band
 from tmem.solve.equilibrium import static_equilibrium
 from tmem.solve.plan import NEWMARK_BETA, Plan
 from tmem.solve.runtime import init_taichi
 
 CPU_CHUNK = 512
+#: Channels of the recorded series (``BatchedEngine.series[slot, step, channel, wheel]``).
+FORCE, RAIL, WHEEL, IRREGULARITY = (SERIES.index(name) for name in SERIES)
 
 
 @dataclass
@@ -100,39 +102,42 @@ class BatchedEngine:
         self.record = sorted(set(int(r) for r in record))
         self.precision = precision
         self.real = ti.f32 if precision == "f32" else ti.f64
-        self.profile_grid = profile_grid if model.n_wheels else None
+        self.profile_grid = tuple(profile_grid) if profile_grid and model.n_wheels else None
         self.irregular = self.profile_grid is not None
-        self._precompute()
-        self._allocate()
+        self.n, self.nw = model.track.n_dof, model.n_wheels
+        self._allocate(self._precompute())
 
     # -- precomputation (numpy + Taichi assembly, float64) -------------------------------
-    def _precompute(self):
+    def _precompute(self) -> dict:
+        """The matrices the kernels read, as numpy arrays (float64)."""
         model, plan = self.model, self.plan
         track = model.track
         n = track.n_dof
-        nq = plan.n_phases
         asm = TrackAssembly(track)
-        bands = [asm.band(plan.time(q)) for q in range(nq)]
+        bands = [asm.band(plan.time(q)) for q in range(plan.n_phases)]
         M = bands[0][0]
         C = np.stack([b[1] for b in bands])
         A = np.stack([b[2] + plan.a0 * M + plan.a1 * b[1] for b in bands])
-        self.lu = banded_lu(A)
-        self.m_cols, self.m_vals = ell(M)
-        self.c_cols, self.c_vals = ell(C)
-        nw = model.n_wheels
-        self.nw = nw
-        self.n = n
+        host = {"lu": banded_lu(A)}
+        host["m_cols"], host["m_vals"] = ell(M)
+        host["c_cols"], host["c_vals"] = ell(C)
+        nw = self.nw
         # Vehicle block: dense effective matrix, its inverse, and Y for the wheel DOFs.
         if nw:
             v = model.vehicle
-            self.au_inv = np.linalg.inv(v.K + plan.a0 * v.M + plan.a1 * v.C)
+            a_veh_inv = np.linalg.inv(v.K + plan.a0 * v.M + plan.a1 * v.C)
             e_wheel = np.zeros((v.n_dof, nw))
             e_wheel[v.wheel_dofs, np.arange(nw)] = 1.0
-            self.y_u = -self.au_inv @ e_wheel
+            y_veh = -a_veh_inv @ e_wheel
             rail_rhs = np.zeros((n, nw))
             rail_rhs[model.rail_dofs, np.arange(nw)] = 1.0
-            self.y_l = np.stack([solve_band(a, rail_rhs) for a in A])
-            self.g = self.y_l[:, model.rail_dofs, :] - self.y_u[v.wheel_dofs, :][None]
+            y_track = np.stack([solve_band(a, rail_rhs) for a in A])
+            host.update(
+                a_veh_inv=a_veh_inv,
+                y_veh=y_veh,
+                y_track=y_track,
+                compliance=y_track[:, model.rail_dofs, :] - y_veh[v.wheel_dofs, :][None],
+            )
         # The state is the deviation from static equilibrium, u = Z - Z0: the solves then
         # carry round-off relative to the dynamic response, not to the static deflection
         # (and the vehicle's static suspension deflection drops out of the contact).
@@ -141,19 +146,21 @@ class BatchedEngine:
         # no product of the full stiffness with Z0 (~1e8 N on a rail DOF) leaves its
         # round-off behind as a spurious load.
         self.Z0, self.F0 = static_equilibrium(model)
-        z0_l = self.Z0[:n]
         bf0 = model.B @ self.F0
-        self.g_l = np.stack([bf0[:n] + band_matvec(bands[0][2] - b[2], z0_l) for b in bands])
+        host["g_track"] = np.stack(
+            [bf0[:n] + band_matvec(bands[0][2] - b[2], self.Z0[:n]) for b in bands]
+        )
         if nw:
-            self.g_u = bf0[n:]
-            self.delta0 = model.compression(self.Z0, np.zeros(nw))
+            host["g_veh"] = bf0[n:]
+            host["delta0"] = model.compression(self.Z0, np.zeros(nw))
+        return host
 
-    def _allocate(self):
+    def _allocate(self, host: dict):
         model, L = self.model, self.lanes
         # At least two blocks: a field axis of length 1 is compiled differently, and a
         # realisation's round-off must not depend on the batch size.
         nb, n, nw = max(self.n_blocks, 2), self.n, max(self.nw, 1)
-        real = ti.f32 if self.precision == "f32" else ti.f64
+        real = self.real
         npr = np.float32 if self.precision == "f32" else np.float64
         vec = ti.types.vector(L, real)
 
@@ -162,26 +169,30 @@ class BatchedEngine:
             f.from_numpy(arr.astype(npr if dtype == real else np.int32))
             return f
 
-        # Newmark state as predictors (see _step): P = a0 u + a2 v + a, S = a1 u + v.
-        for name in ("Z", "P", "S", "W"):
+        # Track state per block, one vector of lanes per DOF: the deviation u = Z - Z0,
+        # Newmark's predictors p = a0 u + a2 v + a and s = a1 u + v (see _newmark_track),
+        # and z_star, the right-hand side and then the solution without contact forces.
+        for name in ("u", "p_pred", "s_pred", "z_star"):
             setattr(self, name, vec.field(shape=(nb, n)))
-        nu = model.vehicle.n_dof if self.nw else 1
-        self.nu = nu
-        for name in ("ZU", "PU", "QU", "WU", "XU"):
-            setattr(self, name, vec.field(shape=(nb, nu)))
-        self.F = vec.field(shape=(nb, nw))
-        self.zw = vec.field(shape=(nb, nw))
-        # Per-realisation scalars for the contact Newton: compression without contact
-        # forces, irregularity at the wheels, wheel forces.
-        self.cds = ti.field(ti.f64, shape=(nb * L, nw))
-        self.czw = ti.field(ti.f64, shape=(nb * L, nw))
-        self.cF = ti.field(ti.f64, shape=(nb * L, nw))
-        self.lu_f = field(self.lu)
-        self.mc, self.mv = field(self.m_cols, ti.i32), field(self.m_vals)
-        self.cc, self.cv = field(self.c_cols, ti.i32), field(self.c_vals)
-        self.wm, self.wc = self.m_cols.shape[1], self.c_cols.shape[1]
-        self.g_l = field(self.g_l)
-        self.z0_l = field(self.Z0[:n])
+        self.nu = model.vehicle.n_dof if self.nw else 1
+        # The same for the vehicle, with its velocity (for the car-body acceleration).
+        for name in ("u_veh", "p_veh", "s_veh", "v_veh", "rhs_veh", "z_star_veh"):
+            setattr(self, name, vec.field(shape=(nb, self.nu)))
+        # Wheel forces (N) and irregularity under the wheels (m), per block ...
+        self.force = vec.field(shape=(nb, nw))
+        self.z_wheel = vec.field(shape=(nb, nw))
+        # ... and per realisation for the contact Newton, with the compression (m) the
+        # wheels would have without contact forces.
+        self.delta_free = ti.field(ti.f64, shape=(nb * L, nw))
+        self.z_wheel_r = ti.field(ti.f64, shape=(nb * L, nw))
+        self.force_r = ti.field(ti.f64, shape=(nb * L, nw))
+        # Track matrices: LU of A_q per phase, M and C_q in ELL form, static loads g_q.
+        self.lu = field(host["lu"])
+        self.m_cols, self.m_vals = field(host["m_cols"], ti.i32), field(host["m_vals"])
+        self.c_cols, self.c_vals = field(host["c_cols"], ti.i32), field(host["c_vals"])
+        self.m_width, self.c_width = host["m_cols"].shape[1], host["c_cols"].shape[1]
+        self.g_track = field(host["g_track"])
+        self.z0_track = field(self.Z0[:n])
         layer = np.full(n, -1)
         for i in range(len(LAYERS)):
             layer[model.track.layer_dofs(i)] = i
@@ -190,11 +201,12 @@ class BatchedEngine:
         self.rail = field(model.rail_dofs, ti.i32)
         if self.nw:
             v = model.vehicle
-            self.yl, self.gq = field(self.y_l), field(self.g)
-            self.yu, self.aui = field(self.y_u), field(self.au_inv)
-            self.mu, self.cu, self.gu = field(v.M), field(v.C), field(self.g_u)
-            self.z0_u, self.delta0_f = field(self.Z0[n:]), field(self.delta0)
-            self.ku = field(v.K)
+            # Y = A^-1 B of track (per phase) and vehicle, G_q = B^T Y (m/N).
+            self.y_track, self.compliance = field(host["y_track"]), field(host["compliance"])
+            self.y_veh, self.a_veh_inv = field(host["y_veh"]), field(host["a_veh_inv"])
+            self.m_veh, self.c_veh, self.k_veh = field(v.M), field(v.C), field(v.K)
+            self.g_veh, self.z0_veh = field(host["g_veh"]), field(self.Z0[n:])
+            self.delta0 = field(host["delta0"])
             self.body = v.carbody_dof
             self.wheel = field(v.wheel_dofs, ti.i32)
             self.r_wheel = field(model.wheel_positions)
@@ -202,24 +214,25 @@ class BatchedEngine:
             self.hertz_G = float(getattr(c, "G", 0.0))
             self.linear_kc = float(getattr(c, "kc", 0.0))
         # SPEC 7 reductions per lane.
-        self.lmin = vec.field(shape=(nb, 3))
-        self.fmax = vec.field(shape=(nb, nw))
-        self.fmin = vec.field(shape=(nb, nw))
-        self.unl = vec.field(shape=(nb, nw))
-        self.unl_any = vec.field(shape=nb)
-        self.amax = vec.field(shape=nb)
-        self.asq = vec.field(shape=nb)
+        self.layer_min = vec.field(shape=(nb, len(LAYERS)))
+        self.force_max = vec.field(shape=(nb, nw))
+        self.force_min = vec.field(shape=(nb, nw))
+        self.unloaded = vec.field(shape=(nb, nw))
+        self.unloaded_any = vec.field(shape=nb)
+        self.acc_max = vec.field(shape=nb)
+        self.acc_sq = vec.field(shape=nb)
         self.failed = ti.field(ti.i32, shape=nb)
+        # Time series of the recorded realisations: [slot, step, channel, wheel].
         self.n_rec_steps = int(
             np.count_nonzero(self.plan.recorded(np.arange(1, self.plan.n_steps + 1)))
         )
         n_rec = max(len(self.record), 1)
         self.rec_block = ti.field(ti.i32, shape=n_rec)
         self.rec_lane = ti.field(ti.i32, shape=n_rec)
-        self.series = ti.field(real, shape=(n_rec, self.n_rec_steps, 4, self.n_points))
+        self.series = ti.field(real, shape=(n_rec, self.n_rec_steps, len(SERIES), self.n_points))
         if self.profile_grid is not None:
             self.prof_x0, self.prof_dx, self.prof_n = self.profile_grid
-            self.prof = ti.field(real, shape=(self.batch_size, self.prof_n))
+            self.profile_z = ti.field(real, shape=(self.batch_size, self.prof_n))
 
     def _set_profiles(self, profiles):
         """Store each lane's profile samples (on the grid given at construction)."""
@@ -227,12 +240,12 @@ class BatchedEngine:
             if any(p is not None for p in profiles) and self.nw:
                 raise ValueError("this engine was built without profile_grid")
             return
-        x0, dx, n = self.profile_grid
         for p in profiles:
             if p is None or p.grid != self.profile_grid:
+                x0, dx, n = self.profile_grid
                 raise ValueError(f"every profile must be sampled on x0={x0}, dx={dx}, n={n}")
         npr = np.float32 if self.precision == "f32" else np.float64
-        self.prof.from_numpy(np.stack([p.z for p in profiles]).astype(npr))
+        self.profile_z.from_numpy(np.stack([p.z for p in profiles]).astype(npr))
 
     # -- the step ---------------------------------------------------------------------
     @ti.func
@@ -253,33 +266,55 @@ class BatchedEngine:
 
     @ti.func
     def track_solve(self, b, q):
-        """``W = A_q^-1 (g_q + M P + C_q S)`` for block ``b``: the products, then forward
-        and back substitution with the phase's LU (the engine's unavoidable work)."""
+        """``z_star = A_q^-1 (g_q + M p + C_q s)`` for block ``b``: the products, then
+        forward and back substitution with the phase's LU (the engine's unavoidable
+        work)."""
         L = ti.static(self.lanes)
         n = ti.static(self.n)
         # 1. right-hand side and forward substitution (L y = rhs), row by row.
         for i in range(n):
-            acc = ti.Vector.zero(self.real, L) + self.g_l[q, i]
-            for k in ti.static(range(self.wm)):
-                c = self.mc[i, k]
-                acc += self.mv[i, k] * self.P[b, c]
-            for k in ti.static(range(self.wc)):
-                c = self.cc[i, k]
-                acc += self.cv[q, i, k] * self.S[b, c]
+            acc = ti.Vector.zero(self.real, L) + self.g_track[q, i]
+            for k in ti.static(range(self.m_width)):
+                c = self.m_cols[i, k]
+                acc += self.m_vals[i, k] * self.p_pred[b, c]
+            for k in ti.static(range(self.c_width)):
+                c = self.c_cols[i, k]
+                acc += self.c_vals[q, i, k] * self.s_pred[b, c]
             for k in ti.static(range(BW)):
                 j = i + k - BW
                 if j >= 0:
-                    acc -= self.lu_f[q, i, k] * self.W[b, j]
-            self.W[b, i] = acc
-        # 2. back substitution: W = Z* (track without contact forces).
+                    acc -= self.lu[q, i, k] * self.z_star[b, j]
+            self.z_star[b, i] = acc
+        # 2. back substitution: z_star = Z* (track without contact forces).
         for ii in range(n):
             i = n - 1 - ii
-            acc = self.W[b, i]
+            acc = self.z_star[b, i]
             for k in ti.static(range(BW + 1, WIDTH)):
                 j = i + k - BW
                 if j < n:
-                    acc -= self.lu_f[q, i, k] * self.W[b, j]
-            self.W[b, i] = acc * self.lu_f[q, i, BW]
+                    acc -= self.lu[q, i, k] * self.z_star[b, j]
+            self.z_star[b, i] = acc * self.lu[q, i, BW]
+
+    @ti.func
+    def vehicle_solve(self, b):
+        """``z_star_veh = A_U^-1 (g_U + M_U p_veh + C_U s_veh)`` for block ``b``, then the
+        wheels' compression without contact forces, unpacked per realisation."""
+        L = ti.static(self.lanes)
+        nu = ti.static(self.nu)
+        for k in ti.static(range(nu)):
+            acc = ti.Vector.zero(self.real, L) + self.g_veh[k]
+            for m in ti.static(range(nu)):
+                acc += self.m_veh[k, m] * self.p_veh[b, m] + self.c_veh[k, m] * self.s_veh[b, m]
+            self.rhs_veh[b, k] = acc
+        for k in ti.static(range(nu)):
+            acc = ti.Vector.zero(self.real, L)
+            for m in ti.static(range(nu)):
+                acc += self.a_veh_inv[k, m] * self.rhs_veh[b, m]
+            self.z_star_veh[b, k] = acc
+        for j in ti.static(range(self.nw)):
+            ds = self.z_star[b, self.rail[j]] - self.z_star_veh[b, self.wheel[j]] + self.delta0[j]
+            for l in ti.static(range(L)):
+                self.delta_free[b * L + l, j] = ds[l]
 
     @ti.func
     def newton_increment(self, q, ds, F):
@@ -291,14 +326,14 @@ class BatchedEngine:
         delta = ds
         for j in ti.static(range(nw)):
             for m in ti.static(range(nw)):
-                delta[j] -= self.gq[q, j, m] * F[m]
+                delta[j] -= self.compliance[q, j, m] * F[m]
         R = ti.Vector.zero(ti.f64, nw)
         J = ti.Matrix.identity(ti.f64, nw)
         for j in ti.static(range(nw)):
             fh, kt = self.hertz(delta[j])
             R[j] = F[j] - fh
             for m in ti.static(range(nw)):
-                J[j, m] += kt * self.gq[q, j, m]
+                J[j, m] += kt * self.compliance[q, j, m]
         for c in ti.static(range(nw)):
             for r in ti.static(range(c + 1, nw)):
                 f = J[r, c] / J[c, c]
@@ -318,17 +353,135 @@ class BatchedEngine:
 
     @ti.func
     def catmull_rom(self, lane_row, x):
+        """The profile of realisation row ``lane_row`` at ``x`` (m): the cubic of
+        :class:`~tmem.irregularity.Profile` on the same samples."""
         u = (x - ti.static(self.prof_x0)) / ti.static(self.prof_dx)
         i = ti.cast(ti.floor(u), ti.i32)
         t = u - i
         np_ = ti.static(self.prof_n)
-        p0 = self.prof[lane_row, (i - 1) % np_]
-        p1 = self.prof[lane_row, i % np_]
-        p2 = self.prof[lane_row, (i + 1) % np_]
-        p3 = self.prof[lane_row, (i + 2) % np_]
+        p0 = self.profile_z[lane_row, (i - 1) % np_]
+        p1 = self.profile_z[lane_row, i % np_]
+        p2 = self.profile_z[lane_row, (i + 1) % np_]
+        p3 = self.profile_z[lane_row, (i + 2) % np_]
         return p1 + 0.5 * t * (
             (p2 - p0) + t * ((2 * p0 - 5 * p1 + 4 * p2 - p3) + t * (3 * (p1 - p2) + p3 - p0))
         )
+
+    @ti.func
+    def contact_newton(self, r, q, xs, wramp):
+        """Wheel forces of realisation ``r`` at the step: the irregularity under its
+        wheels, then condensed Newton from the previous forces (flags a block whose
+        Newton does not converge)."""
+        nw = ti.static(self.nw)
+        ds = ti.Vector.zero(ti.f64, nw)
+        F = ti.Vector.zero(ti.f64, nw)
+        for j in ti.static(range(nw)):
+            z = 0.0
+            if ti.static(self.irregular):
+                z = wramp * self.catmull_rom(r, xs + self.r_wheel[j])
+            self.z_wheel_r[r, j] = z
+            ds[j] = self.delta_free[r, j] + z
+            F[j] = self.force_r[r, j]
+        converged = 0
+        for _ in range(ti.static(self.max_iter)):
+            dF, change = self.newton_increment(q, ds, F)
+            F -= dF
+            if change < ti.static(self.newton_tol):
+                converged = 1
+                break
+        if converged == 0:
+            self.failed[r // ti.static(self.lanes)] = 1
+        for j in ti.static(range(nw)):
+            self.force_r[r, j] = F[j]
+
+    @ti.func
+    def gather_forces(self, b):
+        """The realisations' wheel forces and irregularity back into block ``b``'s lane
+        vectors."""
+        L = ti.static(self.lanes)
+        for j in ti.static(range(self.nw)):
+            self.force[b, j] = ti.Vector([self.force_r[b * L + l, j] for l in ti.static(range(L))])
+            self.z_wheel[b, j] = ti.Vector(
+                [self.z_wheel_r[b * L + l, j] for l in ti.static(range(L))]
+            )
+
+    @ti.func
+    def newmark_track(self, b, q, rec):
+        """``u = Z* - Y_q F`` and Newmark's predictors for block ``b``; the least deflection
+        per layer on a recorded step."""
+        a1 = ti.static(self.plan.a1)
+        a2 = ti.static(1.0 / (NEWMARK_BETA * self.plan.dt))
+        # With u the new deviation: a = a0 u - p_old, v = a1 u - s_old, hence
+        # p = (2 a0 + a1 a2) u - a2 s_old - p_old and s = 2 a1 u - s_old.
+        cp = ti.static(2.0 * self.plan.a0 + self.plan.a1 / (NEWMARK_BETA * self.plan.dt))
+        for i in range(ti.static(self.n)):
+            zn = self.z_star[b, i]
+            if ti.static(self.nw > 0):
+                for j in ti.static(range(self.nw)):
+                    zn -= self.y_track[q, i, j] * self.force[b, j]
+            s_old = self.s_pred[b, i]
+            self.p_pred[b, i] = cp * zn - a2 * s_old - self.p_pred[b, i]
+            self.s_pred[b, i] = 2.0 * a1 * zn - s_old
+            self.u[b, i] = zn
+            if rec:
+                lay = self.layer[i]
+                if lay >= 0:
+                    self.layer_min[b, lay] = ti.min(self.layer_min[b, lay], zn + self.z0_track[i])
+
+    @ti.func
+    def newmark_vehicle(self, b):
+        """The vehicle's ``u = Z*_U - Y_U F``, velocity and predictors for block ``b``."""
+        a1 = ti.static(self.plan.a1)
+        a2 = ti.static(1.0 / (NEWMARK_BETA * self.plan.dt))
+        cp = ti.static(2.0 * self.plan.a0 + self.plan.a1 / (NEWMARK_BETA * self.plan.dt))
+        for k in ti.static(range(self.nu)):
+            zn = self.z_star_veh[b, k]
+            for j in ti.static(range(self.nw)):
+                zn -= self.y_veh[k, j] * self.force[b, j]
+            s_old = self.s_veh[b, k]
+            self.v_veh[b, k] = a1 * zn - s_old
+            self.p_veh[b, k] = cp * zn - a2 * s_old - self.p_veh[b, k]
+            self.s_veh[b, k] = 2.0 * a1 * zn - s_old
+            self.u_veh[b, k] = zn
+
+    @ti.func
+    def reduce_wheels(self, b):
+        """SPEC 7 reductions of a recorded step for block ``b``: force extremes, unloaded
+        steps per wheel and with any wheel off, car-body acceleration from its equation
+        of motion (see :mod:`tmem.metrics`)."""
+        L = ti.static(self.lanes)
+        off_any = ti.Vector.zero(self.real, L)
+        for j in ti.static(range(self.nw)):
+            f = self.force[b, j]
+            off = ti.select(f <= 0.0, 1.0, 0.0)
+            self.force_max[b, j] = ti.max(self.force_max[b, j], f)
+            self.force_min[b, j] = ti.min(self.force_min[b, j], f)
+            self.unloaded[b, j] += off
+            off_any = ti.max(off_any, off)
+        self.unloaded_any[b] += off_any
+        body = ti.static(self.body)
+        acc = ti.Vector.zero(self.real, L) + self.g_veh[body]
+        for m in ti.static(range(self.nu)):
+            acc -= self.c_veh[body, m] * self.v_veh[b, m] + self.k_veh[body, m] * self.u_veh[b, m]
+        acc /= self.m_veh[body, body]
+        self.acc_max[b] = ti.max(self.acc_max[b], ti.abs(acc))
+        self.acc_sq[b] += acc * acc
+
+    @ti.func
+    def record_series(self, b, rec_i, n_slots):
+        """Time series of the recorded realisations of block ``b`` at recorded step
+        ``rec_i``: force, rail under the wheel, wheel and irregularity (SERIES)."""
+        for s in range(n_slots):
+            if self.rec_block[s] == b:
+                l = self.rec_lane[s]
+                for j in range(self.n_points):
+                    r = self.rail[j]
+                    self.series[s, rec_i, RAIL, j] = self.u[b, r][l] + self.z0_track[r]
+                    if ti.static(self.nw > 0):
+                        w = self.wheel[j]
+                        self.series[s, rec_i, FORCE, j] = self.force[b, j][l]
+                        self.series[s, rec_i, WHEEL, j] = self.u_veh[b, w][l] + self.z0_veh[w]
+                        self.series[s, rec_i, IRREGULARITY, j] = self.z_wheel[b, j][l]
 
     @ti.kernel
     def _step(
@@ -341,13 +494,9 @@ class BatchedEngine:
         n_slots: ti.i32,
         n_blocks: ti.i32,
     ):
-        a1 = ti.static(self.plan.a1)
-        a2 = ti.static(1.0 / (NEWMARK_BETA * self.plan.dt))
-        # With u the new deviation: a = a0 u - P_old, v = a1 u - S_old, hence
-        # P = (2 a0 + a1 a2) u - a2 S_old - P_old and S = 2 a1 u - S_old.
-        cp = ti.static(2.0 * self.plan.a0 + self.plan.a1 / (NEWMARK_BETA * self.plan.dt))
+        """One Newmark step to phase ``q`` (wheels of ``r = 0`` at ground ``xs``, ramp
+        weight ``wramp``); ``rec``: the step is recorded, as step ``rec_i``."""
         L = ti.static(self.lanes)
-        n = ti.static(self.n)
         nw = ti.static(self.nw)
         ti.loop_config(parallelize=ti.static(self.threads))
         for task in range(n_blocks * CPU_CHUNK):
@@ -358,110 +507,24 @@ class BatchedEngine:
             b = task // CPU_CHUNK
             self.track_solve(b, q)
             if ti.static(nw > 0):
-                nu = ti.static(self.nu)
-                # 3. vehicle: XU = Z*_U = A_U^-1 rhs_U.
-                for k in ti.static(range(nu)):
-                    acc = ti.Vector.zero(self.real, L) + self.gu[k]
-                    for m in ti.static(range(nu)):
-                        acc += self.mu[k, m] * self.PU[b, m] + self.cu[k, m] * self.QU[b, m]
-                    self.WU[b, k] = acc
-                for k in ti.static(range(nu)):
-                    acc = ti.Vector.zero(self.real, L)
-                    for m in ti.static(range(nu)):
-                        acc += self.aui[k, m] * self.WU[b, m]
-                    self.XU[b, k] = acc
-                # Contact compression without contact forces, unpacked per lane.
-                for j in ti.static(range(nw)):
-                    ds = self.W[b, self.rail[j]] - self.XU[b, self.wheel[j]] + self.delta0_f[j]
-                    for l in ti.static(range(L)):
-                        self.cds[b * L + l, j] = ds[l]
-        # 4. irregularity at the wheels and condensed Newton, one realisation per iteration.
-        if ti.static(self.nw > 0):
-            for r in range(n_blocks * ti.static(self.lanes)):
-                nw = ti.static(self.nw)
-                ds = ti.Vector.zero(ti.f64, nw)
-                F = ti.Vector.zero(ti.f64, nw)
-                for j in ti.static(range(nw)):
-                    z = 0.0
-                    if ti.static(self.irregular):
-                        z = wramp * self.catmull_rom(r, xs + self.r_wheel[j])
-                    self.czw[r, j] = z
-                    ds[j] = self.cds[r, j] + z
-                    F[j] = self.cF[r, j]
-                converged = 0
-                for _ in range(ti.static(self.max_iter)):
-                    dF, change = self.newton_increment(q, ds, F)
-                    F -= dF
-                    if change < ti.static(self.newton_tol):
-                        converged = 1
-                        break
-                if converged == 0:
-                    self.failed[r // ti.static(self.lanes)] = 1
-                for j in ti.static(range(nw)):
-                    self.cF[r, j] = F[j]
+                self.vehicle_solve(b)
+        if ti.static(nw > 0):
+            for r in range(n_blocks * L):  # one realisation per iteration
+                self.contact_newton(r, q, xs, wramp)
         ti.loop_config(parallelize=ti.static(self.threads))
         for task in range(n_blocks * CPU_CHUNK):
             if task % CPU_CHUNK != 0:
                 continue
             b = task // CPU_CHUNK
             if ti.static(nw > 0):
-                for j in ti.static(range(nw)):
-                    self.F[b, j] = ti.Vector([self.cF[b * L + l, j] for l in ti.static(range(L))])
-                    self.zw[b, j] = ti.Vector([self.czw[b * L + l, j] for l in ti.static(range(L))])
-            # 5. Z = Z* - Y F, Newmark update, reductions.
-            for i in range(n):
-                zn = self.W[b, i]
-                if ti.static(nw > 0):
-                    for j in ti.static(range(nw)):
-                        zn -= self.yl[q, i, j] * self.F[b, j]
-                s_old = self.S[b, i]
-                self.P[b, i] = cp * zn - a2 * s_old - self.P[b, i]
-                self.S[b, i] = 2.0 * a1 * zn - s_old
-                self.Z[b, i] = zn
-                if rec:
-                    lay = self.layer[i]
-                    if lay >= 0:
-                        self.lmin[b, lay] = ti.min(self.lmin[b, lay], zn + self.z0_l[i])
+                self.gather_forces(b)
+            self.newmark_track(b, q, rec)
             if ti.static(nw > 0):
-                for k in ti.static(range(self.nu)):
-                    zn = self.XU[b, k]
-                    for j in ti.static(range(nw)):
-                        zn -= self.yu[k, j] * self.F[b, j]
-                    s_old = self.QU[b, k]
-                    self.WU[b, k] = a1 * zn - s_old  # velocity, for the car-body acceleration
-                    self.PU[b, k] = cp * zn - a2 * s_old - self.PU[b, k]
-                    self.QU[b, k] = 2.0 * a1 * zn - s_old
-                    self.ZU[b, k] = zn
+                self.newmark_vehicle(b)
                 if rec:
-                    off_any = ti.Vector.zero(self.real, L)
-                    for j in ti.static(range(nw)):
-                        f = self.F[b, j]
-                        off = ti.select(f <= 0.0, 1.0, 0.0)
-                        self.fmax[b, j] = ti.max(self.fmax[b, j], f)
-                        self.fmin[b, j] = ti.min(self.fmin[b, j], f)
-                        self.unl[b, j] += off
-                        off_any = ti.max(off_any, off)
-                    self.unl_any[b] += off_any
-                    # Car-body acceleration from its equation of motion (see metrics).
-                    body = ti.static(self.body)
-                    acc = ti.Vector.zero(self.real, L) + self.gu[body]
-                    for m in ti.static(range(self.nu)):
-                        acc -= self.cu[body, m] * self.WU[b, m] + self.ku[body, m] * self.ZU[b, m]
-                    acc /= self.mu[body, body]
-                    self.amax[b] = ti.max(self.amax[b], ti.abs(acc))
-                    self.asq[b] += acc * acc
+                    self.reduce_wheels(b)
             if rec:
-                for s in range(n_slots):
-                    if self.rec_block[s] == b:
-                        l = self.rec_lane[s]
-                        for j in range(self.n_points):
-                            r = self.rail[j]
-                            self.series[s, rec_i, 1, j] = self.Z[b, r][l] + self.z0_l[r]
-                            if ti.static(nw > 0):
-                                self.series[s, rec_i, 0, j] = self.F[b, j][l]
-                                w = self.wheel[j]
-                                self.series[s, rec_i, 2, j] = self.ZU[b, w][l] + self.z0_u[w]
-                                self.series[s, rec_i, 3, j] = self.zw[b, j][l]
+                self.record_series(b, rec_i, n_slots)
 
     # -- driver -------------------------------------------------------------------------
     def _reset(self):
@@ -474,20 +537,20 @@ class BatchedEngine:
             return np.broadcast_to(np.asarray(x, npr)[None, :, None], (nb, len(x), L)).copy()
 
         zero = np.zeros((nb, n, L), npr)
-        for f in (self.Z, self.P, self.S, self.W):
+        for f in (self.u, self.p_pred, self.s_pred, self.z_star):
             f.from_numpy(zero)
         if self.nw:
-            for f in (self.ZU, self.PU, self.QU):
+            for f in (self.u_veh, self.p_veh, self.s_veh):
                 f.from_numpy(np.zeros((nb, self.nu, L), npr))
-            self.F.from_numpy(lanes(self.F0))
-            self.cF.from_numpy(np.broadcast_to(self.F0, (nb * L, self.nw)).copy())
-            self.fmax.from_numpy(np.full((nb, self.nw, L), -np.inf, npr))
-            self.fmin.from_numpy(np.full((nb, self.nw, L), np.inf, npr))
-            self.unl.from_numpy(np.zeros((nb, self.nw, L), npr))
-            self.unl_any.from_numpy(np.zeros((nb, L), npr))
-        self.lmin.from_numpy(np.full((nb, 3, L), np.inf, npr))
-        self.amax.from_numpy(np.zeros((nb, L), npr))
-        self.asq.from_numpy(np.zeros((nb, L), npr))
+            self.force.from_numpy(lanes(self.F0))
+            self.force_r.from_numpy(np.broadcast_to(self.F0, (nb * L, self.nw)).copy())
+            self.force_max.from_numpy(np.full((nb, self.nw, L), -np.inf, npr))
+            self.force_min.from_numpy(np.full((nb, self.nw, L), np.inf, npr))
+            self.unloaded.from_numpy(np.zeros((nb, self.nw, L), npr))
+            self.unloaded_any.from_numpy(np.zeros((nb, L), npr))
+        self.layer_min.from_numpy(np.full((nb, len(LAYERS), L), np.inf, npr))
+        self.acc_max.from_numpy(np.zeros((nb, L), npr))
+        self.acc_sq.from_numpy(np.zeros((nb, L), npr))
         self.failed.fill(0)
 
     def run(self, realisations, profiles) -> BatchOutput:
@@ -533,10 +596,10 @@ class BatchedEngine:
             """Per-realisation view of a lane-blocked field: [batch, ...]."""
             return np.moveaxis(f.to_numpy(), -1, 1).reshape(-1, *f.shape[1:])[: self.batch_size]
 
-        lmin = flat(self.lmin)
-        fmax, fmin, unl = (flat(f) for f in (self.fmax, self.fmin, self.unl))
-        amax, asq = self.amax.to_numpy().reshape(-1), self.asq.to_numpy().reshape(-1)
-        unl_any = np.rint(self.unl_any.to_numpy().reshape(-1)).astype(int)
+        lmin = flat(self.layer_min)
+        fmax, fmin, unl = (flat(f) for f in (self.force_max, self.force_min, self.unloaded))
+        amax, asq = self.acc_max.to_numpy().reshape(-1), self.acc_sq.to_numpy().reshape(-1)
+        unl_any = np.rint(self.unloaded_any.to_numpy().reshape(-1)).astype(int)
         n_rec = len(rec_steps)
         nw = self.nw
         metrics = []
@@ -558,19 +621,19 @@ class BatchedEngine:
         records = {}
         if slots:
             series = self.series.to_numpy().astype(np.float64)
-            Z = self.Z.to_numpy()
+            u = self.u.to_numpy()
             track = self.model.track
             for s, (_, r) in enumerate(slots):
                 pos = realisations.index(r)
-                z_last = self.Z0[: self.n] + Z[pos // L, :, pos % L].astype(np.float64)
+                z_last = self.Z0[: self.n] + u[pos // L, :, pos % L].astype(np.float64)
                 final = {name: track.layer_deflection(z_last, i) for i, name in enumerate(LAYERS)}
                 empty = np.zeros((n_rec, 0))
                 records[r] = Result(
                     t=self.plan.time(rec_steps),
-                    contact_force=series[s, :, 0, :nw] if nw else empty,
-                    rail_under_wheel=series[s, :, 1, :],
-                    wheel_displacement=series[s, :, 2, :nw] if nw else empty,
-                    irregularity=series[s, :, 3, :nw] if nw else empty,
+                    contact_force=series[s, :, FORCE, :nw] if nw else empty,
+                    rail_under_wheel=series[s, :, RAIL, :],
+                    wheel_displacement=series[s, :, WHEEL, :nw] if nw else empty,
+                    irregularity=series[s, :, IRREGULARITY, :nw] if nw else empty,
                     static_contact_force=self.F0,
                     metrics=metrics[pos],
                     nodes=track.nodes,

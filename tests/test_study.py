@@ -13,7 +13,7 @@ import pytest
 import tmem
 from tmem.errors import TmemError, TmemWarning
 from tmem.grid import grid_point, stream_seed
-from tmem.study import BatchPlan, finish, run_study
+from tmem.study import BatchPlan, run_study, write_outputs
 
 TINY = [
     "simulation.lead_in=0.5",
@@ -114,7 +114,7 @@ def test_damaged_batch_is_named_and_computed_again(tmp_path):
     # Summarising a damaged store says which file, in one line.
     first.write_bytes(b"PAR1")
     with pytest.raises(TmemError, match=r"batch_00000.parquet: damaged \(ArrowInvalid\)"):
-        finish(tmp_path)
+        write_outputs(tmp_path)
 
 
 def test_batch_plan_is_lazy():
@@ -307,7 +307,14 @@ def test_interrupted_study_says_how_to_resume(tmp_path):
     args = [*TINY[:3], "simulation.travel=6", "solver.lanes=4", "solver.batch_size=2",
             "n_realisations=12", f"hydra.run.dir={tmp_path}"]  # fmt: skip
     cmd = [sys.executable, "-m", "tmem.experiment", *args]
-    job = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    # As from a terminal: a test run in the background inherits SIGINT ignored.
+    job = subprocess.Popen(
+        cmd,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     first = tmp_path / "batches" / "batch_00000.parquet"
     deadline = time.monotonic() + 300
     while not first.exists() and job.poll() is None and time.monotonic() < deadline:

@@ -45,7 +45,7 @@ def simulate(cfg: DictConfig, realisation: int = 0, irregularity=None) -> Result
     """
     from tmem.config import build, irregularity_profile
     from tmem.solve.reference import ReferenceEngine
-    from tmem.study import newton_keys
+    from tmem.study import batched_engine, newton_keys
 
     model, plan = build(cfg)
     if irregularity is None:
@@ -55,7 +55,7 @@ def simulate(cfg: DictConfig, realisation: int = 0, irregularity=None) -> Result
             s = cfg.solver
             engine = ReferenceEngine(model, plan, s.newton_tol, s.newton_max_iter)
             return engine.run(irregularity)
-        engine = _batched_engine(cfg, model, plan, 1, [realisation], irregularity)
+        engine = batched_engine(cfg, model, plan, 1, [realisation], irregularity)
         return engine.run([realisation], [irregularity]).records[realisation]
 
 
@@ -77,23 +77,3 @@ def _is_sampled(profile) -> bool:
     from tmem.irregularity import Profile
 
     return profile is None or isinstance(profile, Profile)
-
-
-def _batched_engine(cfg, model, plan, n, record, profile):
-    from tmem.solve.batched import BatchedEngine
-
-    s = cfg.solver
-    grid = None if profile is None else profile.grid
-    return BatchedEngine(
-        model,
-        plan,
-        batch_size=min(int(s.batch_size), n),
-        lanes=int(s.lanes),
-        threads=int(s.threads) or None,
-        arch=s.arch,
-        precision=s.precision,
-        newton_tol=float(s.newton_tol),
-        max_iter=int(s.newton_max_iter),
-        record=record,
-        profile_grid=grid,
-    )

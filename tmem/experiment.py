@@ -29,8 +29,6 @@ from tmem.report import console_table
 from tmem.store import check_writable
 from tmem.study import prepare, run_study
 
-register()
-
 #: Hydra's flags that print something instead of running a study.
 INFO_FLAGS = ("--cfg", "-c", "--info", "-i", "--help", "-h", "--hydra-help", "--resolve",
               "--shell-completion", "-sc")  # fmt: skip
@@ -151,6 +149,7 @@ def check_overrides(argv: list[str]) -> None:
 
 
 if __name__ == "__main__":
+    register()
     warnings.showwarning = show_warning
     check_overrides(sys.argv[1:])
     main()

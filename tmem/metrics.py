@@ -21,6 +21,17 @@ from __future__ import annotations
 import numpy as np
 
 LAYER_METRICS = ("rail_displacement_max", "slab_displacement_max", "base_displacement_max")
+#: The headline metrics of reports and recordings: name -> (display scale, unit).
+HEADLINE = {
+    "contact_force_max": (1e-3, "kN"),
+    "contact_force_min": (1e-3, "kN"),
+    "unloading_rate": (1.0, "-"),
+    "rail_displacement_max": (1e3, "mm"),
+    "slab_displacement_max": (1e3, "mm"),
+    "base_displacement_max": (1e3, "mm"),
+    "carbody_acc_max": (1.0, "m/s^2"),
+    "carbody_acc_rms": (1.0, "m/s^2"),
+}
 
 
 def carbody_acceleration(model, Z: np.ndarray, Vel: np.ndarray) -> float:

@@ -20,19 +20,8 @@ import pandas as pd  # noqa: E402
 from omegaconf import DictConfig  # noqa: E402
 
 from tmem import stats  # noqa: E402
-from tmem.store import atomic_write  # noqa: E402
-
-#: Headline metrics: name -> (display scale, unit).
-HEADLINE = {
-    "contact_force_max": (1e-3, "kN"),
-    "contact_force_min": (1e-3, "kN"),
-    "unloading_rate": (1.0, "-"),
-    "rail_displacement_max": (1e3, "mm"),
-    "slab_displacement_max": (1e3, "mm"),
-    "base_displacement_max": (1e3, "mm"),
-    "carbody_acc_max": (1.0, "m/s^2"),
-    "carbody_acc_rms": (1.0, "m/s^2"),
-}
+from tmem.metrics import HEADLINE  # noqa: E402
+from tmem.store import atomic_write, remove_temporaries  # noqa: E402
 
 
 def _headline(names) -> list[str]:
@@ -111,6 +100,7 @@ def scenario_lines(cfg: DictConfig, point: dict, n: int) -> list[str]:
 def write_study_report(run_dir, rows, summary, point: dict, cfg: DictConfig, records) -> Path:
     """``report.md`` and ``figures/*.png`` of one job in ``run_dir``; returns the report."""
     run_dir = Path(run_dir)
+    remove_temporaries(run_dir / "figures")
     table = summary.set_index("metric")
     names = _headline(table.index)
     n = len(rows)
@@ -205,6 +195,7 @@ def varying(table: pd.DataFrame, params: list[str]) -> list[str]:
 def write_sweep_report(sweep_dir, table: pd.DataFrame, params: list[str]) -> Path:
     """``report.md`` and ``figures/sweep.png`` of a sweep table (one row per grid point)."""
     sweep_dir = Path(sweep_dir)
+    remove_temporaries(sweep_dir / "figures")
     names = _headline(m.split("/")[0] for m in table.columns if m.endswith("/mean"))
     axis = varying(table, params)
     out = ["# tmem sweep report", "", f"{len(table)} grid points; varying: "

@@ -29,6 +29,7 @@ import yaml
 from omegaconf import DictConfig, OmegaConf
 
 from tmem.errors import TmemError, TmemWarning
+from tmem.result import SERIES
 
 #: Keys that may differ between a run and its resume (they do not change the rows).
 RESUME_FREE = ("hydra", "statistics")
@@ -46,25 +47,43 @@ def atomic_write(path, write) -> None:
     os.replace(tmp, path)
 
 
-class Store:
-    """The results of one study in ``run_dir``. Refuses (before writing anything) a
-    directory that holds results of another config."""
+def remove_temporaries(folder) -> None:
+    """Remove the temporaries :func:`atomic_write` left in ``folder`` when killed."""
+    for stale in Path(folder).glob(".*.tmp-*"):
+        stale.unlink()
 
-    def __init__(self, run_dir, cfg: DictConfig, point: dict | None = None):
+
+class Store:
+    """The results of one study in ``run_dir``, at grid ``point``: made for a run with
+    :meth:`create`, opened to rebuild the outputs with :meth:`open`."""
+
+    def __init__(self, run_dir, point: dict | None = None):
         self.dir = Path(run_dir)
         self.batches = self.dir / "batches"
         self.records = self.dir / "records"
         self.point = dict(point or {})
-        check_compatible(self.dir, cfg)
-        for folder in (self.batches, self.records):
+
+    @classmethod
+    def create(cls, run_dir, cfg: DictConfig, point: dict | None = None) -> Store:
+        """The store of a run of ``cfg``: refuses (before writing anything) a directory
+        that holds results of another config; then makes the folders, removes a killed
+        run's temporaries and writes ``config.yaml`` and ``point.yaml``."""
+        store = cls(run_dir, point)
+        check_compatible(store.dir, cfg)
+        for folder in (store.batches, store.records):
             folder.mkdir(parents=True, exist_ok=True)
-        for folder in (self.dir, self.batches, self.records, self.dir / "figures"):
-            for stale in folder.glob(".*.tmp-*"):  # a killed run's temporaries
-                stale.unlink()
+        for folder in (store.dir, store.batches, store.records):
+            remove_temporaries(folder)
         text = OmegaConf.to_yaml(_without(cfg, ("hydra",)))
-        atomic_write(self.dir / "config.yaml", lambda p: p.write_text(text))
-        point_text = OmegaConf.to_yaml(OmegaConf.create(self.point))
-        atomic_write(self.dir / "point.yaml", lambda p: p.write_text(point_text))
+        atomic_write(store.dir / "config.yaml", lambda p: p.write_text(text))
+        point_text = OmegaConf.to_yaml(OmegaConf.create(store.point))
+        atomic_write(store.dir / "point.yaml", lambda p: p.write_text(point_text))
+        return store
+
+    @classmethod
+    def open(cls, run_dir) -> Store:
+        """The existing store of ``run_dir``, read only (its point from ``point.yaml``)."""
+        return cls(run_dir, read_point(run_dir))
 
     def batch_path(self, index: int) -> Path:
         return self.batches / f"batch_{index:05d}.parquet"
@@ -127,7 +146,7 @@ class Store:
     def write_record(self, realisation: int, result) -> None:
         """Time series of one recorded realisation (a :class:`~tmem.result.Result`)."""
         columns = {"t": result.t}
-        for name in ("contact_force", "rail_under_wheel", "wheel_displacement", "irregularity"):
+        for name in SERIES:
             values = np.asarray(getattr(result, name))
             for j in range(values.shape[1] if values.ndim == 2 else 0):
                 columns[f"{name}_{j + 1}"] = values[:, j]

@@ -19,7 +19,7 @@ from tmem.config import build, run_profiles
 from tmem.errors import ConfigError, ConvergenceError, TmemError
 from tmem.grid import stream_seed
 from tmem.metrics import metric_names
-from tmem.store import ID_COLUMNS, Store, check_compatible, metric_columns, read_config, read_point
+from tmem.store import ID_COLUMNS, Store, check_compatible, metric_columns, read_config
 
 #: Bytes per stored value while a study is summarised: float64, held about four times
 #: over (the batches read, their concatenation, the sorted rows, the written table).
@@ -61,6 +61,27 @@ def newton_keys(cfg: DictConfig):
         ) from None
 
 
+def batched_engine(cfg: DictConfig, model, plan, n: int, record, profile):
+    """A :class:`~tmem.solve.batched.BatchedEngine` for ``n`` realisations at a time
+    (at most ``solver.batch_size``) on the sample grid of ``profile`` (None: smooth)."""
+    from tmem.solve.batched import BatchedEngine
+
+    s = cfg.solver
+    return BatchedEngine(
+        model,
+        plan,
+        batch_size=min(int(s.batch_size), n),
+        lanes=int(s.lanes),
+        threads=int(s.threads) or None,
+        arch=s.arch,
+        precision=s.precision,
+        newton_tol=float(s.newton_tol),
+        max_iter=int(s.newton_max_iter),
+        record=record,
+        profile_grid=None if profile is None else profile.grid,
+    )
+
+
 class BatchRunner:
     """One engine for a scenario (``cfg.engine``), reused for every batch of realisations.
 
@@ -87,9 +108,7 @@ class BatchRunner:
             if self.cfg.engine == "reference":
                 return self._run_reference(realisations, profs)
             if self.engine is None:
-                from tmem import _batched_engine
-
-                self.engine = _batched_engine(
+                self.engine = batched_engine(
                     self.cfg, self.model, self.plan, self.batch_size, self.record, profs[0]
                 )
             return self.engine.run(realisations, profs)
@@ -165,7 +184,7 @@ def prepare(cfg: DictConfig, run_dir, point: dict | None = None) -> BatchRunner:
     return runner
 
 
-def summarise(rows: pd.DataFrame, point: dict, cfg: DictConfig) -> pd.DataFrame:
+def summary_table(rows: pd.DataFrame, point: dict, cfg: DictConfig) -> pd.DataFrame:
     """One row per statistic of the job's metrics (:func:`tmem.stats.metric_table`)."""
     values = {}
     for name in metric_columns(rows, point):
@@ -191,7 +210,7 @@ def run_study(cfg: DictConfig, run_dir, point: dict | None = None, progress: boo
     a run that fails before its first batch is stored leaves ``run_dir`` as it was."""
     point = dict(point or {})
     runner = prepare(cfg, run_dir, point)
-    store = Store(run_dir, cfg, point)
+    store = Store.create(run_dir, cfg, point)
     plan = BatchPlan(int(cfg.n_realisations), int(cfg.solver.batch_size))
     done = store.finished(plan, runner.columns(point), runner.record)
     bar = tqdm(
@@ -220,22 +239,23 @@ def run_study(cfg: DictConfig, run_dir, point: dict | None = None, progress: boo
     except TmemError:
         store.discard()
         raise
-    return finish(run_dir, cfg)
+    return write_outputs(run_dir, cfg)
 
 
-def finish(run_dir, cfg: DictConfig | None = None) -> pd.DataFrame:
-    """Summarise, report and record the stored rows of ``run_dir`` (its own config unless
-    ``cfg`` is given); returns the summary. Rebuilds everything but the batches."""
+def write_outputs(run_dir, cfg: DictConfig | None = None) -> pd.DataFrame:
+    """Summary, report and recording of the stored rows of ``run_dir`` (its own config
+    unless ``cfg`` is given); returns the summary. Rebuilds everything but the batches
+    and the stored config."""
     from tmem.report import write_study_report
     from tmem.viz.recording import write_study_recording
 
     cfg = read_config(run_dir) if cfg is None else cfg
-    point = read_point(run_dir)
-    store = Store(run_dir, cfg, point)
+    store = Store.open(run_dir)
+    point = store.point
     rows = store.rows()
     if rows.empty:
         raise TmemError(f"{run_dir}: no finished batch to summarise")
-    summary = summarise(rows, point, cfg)
+    summary = summary_table(rows, point, cfg)
     store.write_results(rows, summary)
     records = store.recorded()
     write_study_report(run_dir, rows, summary, point, cfg, records)

@@ -39,7 +39,7 @@ def job_dirs(sweep_dir) -> list[Path]:
 def sweep_table(sweep_dir, rebuild: bool = False) -> tuple[pd.DataFrame, list[str]]:
     """``(table, grid coordinate names)`` of the jobs under ``sweep_dir``. ``rebuild``
     recomputes each job's summary from its batches first."""
-    from tmem.study import finish
+    from tmem.study import write_outputs
 
     jobs = job_dirs(sweep_dir)
     if not jobs:
@@ -50,7 +50,7 @@ def sweep_table(sweep_dir, rebuild: bool = False) -> tuple[pd.DataFrame, list[st
         params += [k for k in point if k not in params]
         path = job / "summary.parquet"
         if rebuild or not path.exists():
-            summary = finish(job)
+            summary = write_outputs(job)
         else:
             summary = pd.read_parquet(path)
         row = {"job": job.name, **point}

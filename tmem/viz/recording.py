@@ -18,11 +18,11 @@ import pandas as pd
 import rerun as rr
 
 from tmem import stats
-from tmem.report import HEADLINE
+from tmem.metrics import HEADLINE
+from tmem.result import SERIES
 from tmem.store import atomic_write
 
 APPLICATION = "tmem"
-SERIES = ("contact_force", "rail_under_wheel", "wheel_displacement", "irregularity")
 
 
 def _scalars(rec, path: str, timeline: str, index, values, sequence: bool) -> None:

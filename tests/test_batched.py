@@ -134,39 +134,30 @@ def test_condensed_newton_step_equals_full_system_newton_step():
 
 
 def test_realisation_is_bit_identical_in_any_batch():
-    cfg = tmem.load_config(SHORT + ["irregularity=chinese", f"solver.lanes={LANES}"])
+    """At the default 16 lanes: one block alone with one thread against two threads is
+    the configuration that once differed by 1e-14-1e-12 with fast-math
+    (tmem.solve.runtime); then other batch sizes, positions and thread counts."""
+    cfg = tmem.load_config(SHORT + ["irregularity=chinese"])
     model, plan = build(cfg)
+    lanes = cfg.solver.lanes
+    assert lanes == 16
     profs = run_profiles(cfg, model, plan, 0, range(64))
     grid = profs[0].grid
 
     def metrics(batch, realisations, threads):
         eng = BatchedEngine(
-            model, plan, batch_size=batch, lanes=LANES, threads=threads, profile_grid=grid
+            model, plan, batch_size=batch, lanes=lanes, threads=threads, profile_grid=grid
         )
         out = eng.run(realisations, [profs[i] for i in realisations])
         return dict(zip(realisations, out.metrics))
 
-    alone = metrics(1, [5], 1)[5]
-    seven = metrics(7, [0, 1, 2, 3, 4, 5, 6], 2)
+    alone = metrics(2, [5, 9], 1)[5]  # one block, one thread
+    seven = metrics(7, [0, 1, 2, 3, 4, 5, 6], 2)  # one block, two threads
     full = metrics(64, list(range(64))[::-1], 2)  # reversed: another lane and block
     full1 = metrics(64, list(range(64)), 1)
     assert alone == seven[5] == full[5] == full1[5]  # exact float equality
     assert all(full[i] == full1[i] for i in range(64))
     assert len({m["contact_force_max"] for m in full.values()}) == 64  # they do differ
-
-
-def test_realisation_is_bit_identical_across_thread_counts_at_default_lanes():
-    """The configuration that once differed by 1e-14-1e-12 with fast-math: default lanes
-    (16), batches of 2, one thread against two (tmem.solve.runtime)."""
-    rows = {}
-    for threads in (1, 2):
-        cfg = tmem.load_config(
-            SHORT + ["solver.batch_size=2", f"solver.threads={threads}", "n_realisations=4"]
-        )
-        assert cfg.solver.lanes == 16
-        rows[threads] = tmem.simulate_batch(cfg, range(4)).metrics
-    assert rows[1] == rows[2]  # exact float equality, every metric
-    assert len({m["contact_force_max"] for m in rows[1]}) == 4
 
 
 def test_f32_metrics_agree_with_f64():

@@ -160,6 +160,7 @@ def test_realisation_is_bit_identical_in_any_batch():
     assert len({m["contact_force_max"] for m in full.values()}) == 64  # they do differ
 
 
+@pytest.mark.slow  # 40 s of f32 kernels
 def test_f32_metrics_agree_with_f64():
     cfg = tmem.load_config(SHORT + ["irregularity=chinese"])
     model, plan = build(cfg)

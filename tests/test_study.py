@@ -24,6 +24,7 @@ TINY = [
 ]
 
 
+@pytest.mark.slow  # 65 s; the damaged-batch test resumes in the default run
 def test_study_stores_batches_and_resumes(tmp_path):
     cfg = tmem.load_config([*TINY, "n_realisations=6"])
     summary = run_study(cfg, tmp_path, progress=False)
@@ -202,7 +203,10 @@ TWO_POINTS = ["+sweep=subgrade", 'hydra.sweeper.params={track.subgrade.k:"20e6,6
               "n_realisations=3"]  # fmt: skip
 
 
-@pytest.mark.parametrize("launcher", ["basic", "joblib", "submitit_local"])
+@pytest.mark.parametrize(
+    "launcher",
+    ["basic", *(pytest.param(n, marks=pytest.mark.slow) for n in ("joblib", "submitit_local"))],
+)
 def test_two_point_sweep_runs_one_study_per_point(tmp_path, launcher):
     proc = experiment(*TWO_POINTS, f"hydra/launcher={launcher}", f"hydra.sweep.dir={tmp_path}")
     assert proc.returncode == 0, proc.stderr
@@ -253,6 +257,7 @@ def paired_se(a: pd.DataFrame, b: pd.DataFrame, metric: str) -> float:
     return float(d.std(ddof=1) / np.sqrt(d.size))
 
 
+@pytest.mark.slow  # 90 s: four studies of 16 realisations
 def test_common_random_numbers_shrink_the_error_of_a_difference(tmp_path):
     """Neighbouring subgrade stiffnesses, 16 realisations each: the irregularity dominates
     the spread of every metric, so sharing it between the points (CRN) cancels most of the
@@ -274,6 +279,7 @@ def test_common_random_numbers_shrink_the_error_of_a_difference(tmp_path):
         assert se[True][metric] < 0.2 * se[False][metric], (metric, se)
 
 
+@pytest.mark.slow  # 65 s; the interrupted-study test resumes in the default run
 def test_killed_job_resumes_to_the_rows_of_an_uninterrupted_run(tmp_path):
     """SIGKILL a job once its first batch is stored; rerunning the command finishes it
     with exactly the rows of a run that was never interrupted."""

@@ -8,7 +8,7 @@ import scipy.sparse.linalg as spla
 import tmem
 from tmem.config import build, irregularity_profile, run_profiles
 from tmem.irregularity import Profile
-from tmem.solve.assembly import TrackAssembly, band_from_sparse
+from tmem.solve.assembly import band_from_sparse, band_matrices
 from tmem.solve.batched import BatchedEngine
 from tmem.solve.equilibrium import static_equilibrium
 from tmem.solve.plan import Plan
@@ -39,15 +39,16 @@ def big_sine(profile, amplitude, wavelength):
     ],
 )
 @pytest.mark.parametrize("t_index", [0, 7])
-def test_taichi_assembly_equals_numpy(overrides, t_index):
+def test_band_assembly_equals_sparse(overrides, t_index):
     cfg = tmem.load_config(SHORT + overrides)
     model, plan = build(cfg)
     t = plan.time(t_index)
-    M, C, K = TrackAssembly(model.track).band(t)
+    M, C, K = band_matrices(model.track, t)
     c, k = model.track.CK(t)
     for ours, ref in ((M, model.track.M), (C, c), (K, k)):
         ref = band_from_sparse(ref)
-        # Same quadrature, other summation order: round-off only.
+        # The same element matrices, summed in another order (pads added to their
+        # element first, or to the assembled matrix): round-off only.
         assert np.max(np.abs(ours - ref)) <= 1e-12 * np.max(np.abs(ref))
 
 
@@ -174,3 +175,33 @@ def test_f32_metrics_agree_with_f64():
 #: f32 state and matrices (factorised in f64): the agreement achieved on the force and
 #: deflection metrics, stated in the README.
 F32_TOLERANCE = 1e-3
+
+
+def test_kernel_functions_equal_their_numpy_source():
+    """The interpolation and the Newton stop are written once, in numpy code, and
+    compiled into the kernels: both evaluations give the same bits."""
+    import taichi as ti
+
+    from tmem.irregularity.synthesis import catmull_rom
+    from tmem.solve.batched import catmull_rom_ti, newton_change_ti
+    from tmem.solve.newton import newton_change
+    from tmem.solve.runtime import init_taichi
+
+    init_taichi()
+    rng = np.random.default_rng(7)
+    p = rng.normal(size=(50, 5)) * 1e-3
+    dF, F = rng.normal(size=(50, 4)) * 10.0, rng.normal(size=(50, 4)) * 7e4
+    out = ti.field(ti.f64, shape=(50, 2))
+
+    @ti.kernel
+    def evaluate(p: ti.types.ndarray(), dF: ti.types.ndarray(), F: ti.types.ndarray()):
+        for i in range(50):
+            out[i, 0] = catmull_rom_ti(p[i, 0], p[i, 1], p[i, 2], p[i, 3], p[i, 4])
+            d = ti.Vector([dF[i, 0], dF[i, 1], dF[i, 2], dF[i, 3]])
+            f = ti.Vector([F[i, 0], F[i, 1], F[i, 2], F[i, 3]])
+            out[i, 1] = newton_change_ti(d, f)
+
+    evaluate(p, dF, F)
+    got = out.to_numpy()
+    np.testing.assert_array_equal(got[:, 0], [catmull_rom(*row) for row in p])
+    np.testing.assert_array_equal(got[:, 1], [newton_change(d, f) for d, f in zip(dF, F)])

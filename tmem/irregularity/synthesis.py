@@ -90,10 +90,16 @@ class Profile:
         i = np.floor(u).astype(np.int64)
         t = u - i
         n = len(self.z)
-        p0, p1, p2, p3 = (self.z[(i + k) % n] for k in (-1, 0, 1, 2))
-        return p1 + 0.5 * t * (
-            (p2 - p0) + t * ((2 * p0 - 5 * p1 + 4 * p2 - p3) + t * (3 * (p1 - p2) + p3 - p0))
-        )
+        return catmull_rom(*(self.z[(i + k) % n] for k in (-1, 0, 1, 2)), t)
+
+
+def catmull_rom(p0, p1, p2, p3, t):
+    """The Catmull-Rom cubic through four equally spaced samples, at ``t`` in ``[0, 1)``
+    between ``p1`` and ``p2``. Plain arithmetic: the batched engine compiles this same
+    function into its kernel (``ti.func``), so both engines interpolate alike."""
+    return p1 + 0.5 * t * (
+        (p2 - p0) + t * ((2 * p0 - 5 * p1 + 4 * p2 - p3) + t * (3 * (p1 - p2) + p3 - p0))
+    )
 
 
 def synthesise(

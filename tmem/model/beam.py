@@ -10,7 +10,7 @@ the 12-DOF element of the three-layer track and assembles the mesh.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -36,11 +36,31 @@ class Section:
     kappa: float
     euler_bernoulli: bool = False
 
+    @property
+    def rho_a(self) -> float:
+        """Mass per length ``rho A`` (kg/m)."""
+        return self.rho * self.area
+
+    @property
+    def rho_i(self) -> float:
+        """Rotary inertia per length ``rho I`` (kg m); 0 for Euler-Bernoulli."""
+        return 0.0 if self.euler_bernoulli else self.rho * self.inertia
+
+    @property
+    def ei(self) -> float:
+        """Bending stiffness ``E I`` (N m^2)."""
+        return self.E * self.inertia
+
+    @property
+    def kga(self) -> float:
+        """Shear stiffness ``kappa G A`` (N); 0 for Euler-Bernoulli (no shear strain)."""
+        return 0.0 if self.euler_bernoulli else self.kappa * self.G * self.area
+
     def omega(self, le: float) -> float:
         """Shear parameter ``Om = 12 E I / (kappa G A le^2)``; 0 for Euler-Bernoulli."""
         if self.euler_bernoulli:
             return 0.0
-        return 12.0 * self.E * self.inertia / (self.kappa * self.G * self.area * le**2)
+        return 12.0 * self.ei / (self.kga * le * le)
 
 
 def shape_functions(xi, le: float, om: float):
@@ -51,55 +71,62 @@ def shape_functions(xi, le: float, om: float):
     """
     xi = np.atleast_1d(np.asarray(xi, dtype=float))
     s = 1.0 / (1.0 + om)
-    one = np.ones_like(xi)
-    ny = s * np.stack(
+    x2 = xi * xi
+    x3 = x2 * xi
+    ny = np.stack(
         [
-            1 + om - om * xi - 3 * xi**2 + 2 * xi**3,
-            le * (xi * (1 + om / 2) - xi**2 * (2 + om / 2) + xi**3),
-            om * xi + 3 * xi**2 - 2 * xi**3,
-            le * (-xi * om / 2 - xi**2 * (1 - om / 2) + xi**3),
+            1 + om - om * xi - 3 * x2 + 2 * x3,
+            le * (xi * (1 + om / 2) - x2 * (2 + om / 2) + x3),
+            om * xi + 3 * x2 - 2 * x3,
+            le * (-xi * om / 2 - x2 * (1 - om / 2) + x3),
         ],
         axis=1,
     )
-    npsi = s * np.stack(
+    npsi = np.stack(
         [
-            6 * (xi**2 - xi) / le,
-            1 + om - (4 + om) * xi + 3 * xi**2,
-            -6 * (xi**2 - xi) / le,
-            3 * xi**2 - (2 - om) * xi,
+            6 * (x2 - xi) / le,
+            1 + om - (4 + om) * xi + 3 * x2,
+            -6 * (x2 - xi) / le,
+            3 * x2 - (2 - om) * xi,
         ],
         axis=1,
     )
-    dny = (s / le) * np.stack(
-        [
-            -om * one - 6 * xi + 6 * xi**2,
-            le * ((1 + om / 2) * one - 2 * xi * (2 + om / 2) + 3 * xi**2),
-            om * one + 6 * xi - 6 * xi**2,
-            le * (-om / 2 * one - 2 * xi * (1 - om / 2) + 3 * xi**2),
-        ],
-        axis=1,
+    dny = (
+        np.stack(
+            [
+                -om - 6 * xi + 6 * x2,
+                le * ((1 + om / 2) - 2 * xi * (2 + om / 2) + 3 * x2),
+                om + 6 * xi - 6 * x2,
+                le * (-om / 2 - 2 * xi * (1 - om / 2) + 3 * x2),
+            ],
+            axis=1,
+        )
+        / le
     )
-    dnp = (s / le) * np.stack(
-        [
-            6 * (2 * xi - one) / le,
-            -(4 + om) * one + 6 * xi,
-            -6 * (2 * xi - one) / le,
-            6 * xi - (2 - om) * one,
-        ],
-        axis=1,
+    dnp = (
+        np.stack(
+            [
+                6 * (2 * xi - 1) / le,
+                -(4 + om) + 6 * xi,
+                -6 * (2 * xi - 1) / le,
+                6 * xi - (2 - om),
+            ],
+            axis=1,
+        )
+        / le
     )
-    return ny, npsi, dny, dnp
+    return s * ny, s * npsi, s * dny, s * dnp
 
 
 def gauss(le: float):
     """Gauss-Legendre points on ``[0, 1]`` and weights scaled to the element length."""
     p, w = np.polynomial.legendre.leggauss(GAUSS_POINTS)
-    return (p + 1.0) / 2.0, w * le / 2.0
+    return (p + 1.0) / 2.0, w / 2.0 * le
 
 
 @dataclass(frozen=True)
 class LayerMatrices:
-    """4x4 element integrals of one layer (SI).
+    """4x4 element integrals of one layer (SI), or their integrands at one point.
 
     ``mass = int rho A Ny Ny^T + rho I Np Np^T`` (kg), ``gyro = int rho A Ny Ny'^T +
     rho I Np Np'^T`` (kg/m), ``stiffness = int E I Np' Np'^T + kappa G A (Ny'-Np)(Ny'-Np)^T``
@@ -113,26 +140,25 @@ class LayerMatrices:
     convective: np.ndarray
 
 
+def layer_integrands(section: Section, xi: float, le: float) -> LayerMatrices:
+    """The integrands of :class:`LayerMatrices` at one local coordinate ``xi`` (per m)."""
+    ny, npsi, dny, dnp = (f[0] for f in shape_functions(xi, le, section.omega(le)))
+    ra, ri, ei, kga = section.rho_a, section.rho_i, section.ei, section.kga
+    shear = dny - npsi
+    return LayerMatrices(
+        mass=ra * np.outer(ny, ny) + ri * np.outer(npsi, npsi),
+        gyro=ra * np.outer(ny, dny) + ri * np.outer(npsi, dnp),
+        stiffness=ei * np.outer(dnp, dnp) + kga * np.outer(shear, shear),
+        convective=ra * np.outer(dny, dny) + ri * np.outer(dnp, dnp),
+    )
+
+
 def layer_matrices(section: Section, le: float) -> LayerMatrices:
     """Element integrals of one layer by Gauss-Legendre quadrature."""
-    om = section.omega(le)
     xi, w = gauss(le)
-    ny, npsi, dny, dnp = shape_functions(xi, le, om)
-    rho_a = section.rho * section.area
-    rho_i = 0.0 if section.euler_bernoulli else section.rho * section.inertia
-    ei = section.E * section.inertia
-    shear = dny - npsi
-    kga = 0.0 if section.euler_bernoulli else section.kappa * section.G * section.area
-
-    def integral(a, b, coef):
-        return np.einsum("q,qi,qj->ij", w * coef, a, b)
-
-    return LayerMatrices(
-        mass=integral(ny, ny, rho_a) + integral(npsi, npsi, rho_i),
-        gyro=integral(ny, dny, rho_a) + integral(npsi, dnp, rho_i),
-        stiffness=integral(dnp, dnp, ei) + integral(shear, shear, kga),
-        convective=integral(dny, dny, rho_a) + integral(dnp, dnp, rho_i),
-    )
+    points = [layer_integrands(section, x, le) for x in xi]
+    names = [f.name for f in fields(LayerMatrices)]
+    return LayerMatrices(*(sum(wq * getattr(p, n) for wq, p in zip(w, points)) for n in names))
 
 
 def exact_timoshenko_stiffness(section: Section, le: float) -> np.ndarray:

@@ -27,22 +27,21 @@ K_RANGE = (1e-3, 1e2)
 
 
 def _matrices(params: TrackParams, k: float) -> tuple[np.ndarray, np.ndarray]:
-    layers = (params.rail, params.slab, params.base)
+    layers = params.sections
     springs = (params.pad.k / params.pad_spacing, params.mortar.k, params.subgrade.k)
     n = 3 + sum(not s.euler_bernoulli for s in layers)
     K, M = np.zeros((n, n)), np.zeros((n, n))
     psi = 3
     for i, s in enumerate(layers):
         if s.euler_bernoulli:
-            K[i, i] += s.E * s.inertia * k**4
+            K[i, i] += s.ei * k**4
         else:
-            shear = s.kappa * s.G * s.area
-            K[i, i] += shear * k**2
-            K[i, psi] = K[psi, i] = shear * k
-            K[psi, psi] = s.E * s.inertia * k**2 + shear
-            M[psi, psi] = s.rho * s.inertia
+            K[i, i] += s.kga * k**2
+            K[i, psi] = K[psi, i] = s.kga * k
+            K[psi, psi] = s.ei * k**2 + s.kga
+            M[psi, psi] = s.rho_i
             psi += 1
-        M[i, i] = s.rho * s.area
+        M[i, i] = s.rho_a
     for i, spring in enumerate(springs):  # spring i joins layer i to layer i+1 (or ground)
         K[i, i] += spring
         if i < 2:

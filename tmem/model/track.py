@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from tmem.model.beam import Section, gauss, layer_matrices, shape_functions
+from tmem.model.beam import Section, gauss, layer_integrands, shape_functions
 
 LAYERS = ("rail", "slab", "base")
 DOFS_PER_NODE = 6
@@ -42,6 +42,22 @@ class TrackParams:
     subgrade: Support
     discrete_pads: bool = True
     fixed_ends: bool = True
+
+    @property
+    def sections(self) -> tuple[Section, Section, Section]:
+        """Rail, slab, base."""
+        return self.rail, self.slab, self.base
+
+    def continuous_supports(self) -> list[tuple[int, int | None, Support]]:
+        """``(upper layer, lower layer or None for the ground, Support)`` per metre of
+        track: the smeared pads (``discrete_pads=False``), the mortar, the subgrade."""
+        out = []
+        if not self.discrete_pads:
+            per_metre = Support(self.pad.k / self.pad_spacing, self.pad.c / self.pad_spacing)
+            out.append((0, 1, per_metre))
+        out.append((1, 2, self.mortar))
+        out.append((2, None, self.subgrade))
+        return out
 
 
 def build_mesh(anchors, length: float, element_length: float) -> np.ndarray:
@@ -128,66 +144,45 @@ class Track:
         return idx[idx >= 0]
 
     # -- assembly ---------------------------------------------------------------------
-    def _sections(self):
-        p = self.params
-        return (p.rail, p.slab, p.base)
-
-    def _continuous_supports(self):
-        """``(upper layer, lower layer or None, Support)`` per metre of track."""
-        p = self.params
-        out = []
-        if not p.discrete_pads:
-            smeared = Support(p.pad.k / p.pad_spacing, p.pad.c / p.pad_spacing)
-            out.append((0, 1, smeared))
-        out.append((1, 2, p.mortar))
-        out.append((2, None, p.subgrade))
-        return out
-
     def element_matrices(self, le: float):
-        """Phase-independent 12x12 element matrices ``(M, C, K)`` for length ``le`` (SI)."""
+        """Phase-independent 12x12 element matrices ``(M, C, K)`` for length ``le`` (SI):
+        beams with their moving-frame terms and the continuous supports, integrated point
+        by point (the summation order every engine's matrices share)."""
         V = self.speed
-        m = np.zeros((12, 12))
-        c = np.zeros((12, 12))
-        k = np.zeros((12, 12))
-        for layer, section in enumerate(self._sections()):
-            lm = layer_matrices(section, le)
-            ix = np.ix_(_layer_slice(layer), _layer_slice(layer))
-            m[ix] += lm.mass
-            c[ix] += -2.0 * V * lm.gyro
-            k[ix] += lm.stiffness - V**2 * lm.convective
-        xi, w = gauss(le)
-        for upper, lower, support in self._continuous_supports():
-            d, dd = self._relative(upper, lower, xi, le)
-            dtd = np.einsum("q,qi,qj->ij", w, d, d)
-            dtdd = np.einsum("q,qi,qj->ij", w, d, dd)
-            c += support.c * dtd
-            k += support.k * dtd - support.c * V * dtdd
+        m, c, k = np.zeros((3, 12, 12))
+        supports = self.params.continuous_supports()
+        for xi, w in zip(*gauss(le)):
+            for layer, section in enumerate(self.params.sections):
+                lm = layer_integrands(section, xi, le)
+                ix = np.ix_(_layer_slice(layer), _layer_slice(layer))
+                m[ix] += w * lm.mass
+                c[ix] += w * (-2.0 * V * lm.gyro)
+                k[ix] += w * (lm.stiffness - V * V * lm.convective)
+            for upper, lower, support in supports:
+                d, dd = self._relative(upper, lower, xi, le)
+                c += ((w * support.c) * d)[:, None] * d
+                k += w * ((support.k * d)[:, None] * d - ((support.c * V) * d)[:, None] * dd)
         return m, c, k
 
-    def _relative(self, upper: int, lower: int | None, xi, le: float):
+    def _relative(self, upper: int, lower: int | None, xi: float, le: float):
         """Relative deflection ``D = N_upper - N_lower`` and ``D'`` as 12-vectors at ``xi``."""
-        sections = self._sections()
+        sections = self.params.sections
         ny, _, dny, _ = shape_functions(xi, le, sections[upper].omega(le))
-        d = _deflection_vector(upper, ny)
-        dd = _deflection_vector(upper, dny)
+        d = _deflection_vector(upper, ny[0])
+        dd = _deflection_vector(upper, dny[0])
         if lower is not None:
             ny, _, dny, _ = shape_functions(xi, le, sections[lower].omega(le))
-            d -= _deflection_vector(lower, ny)
-            dd -= _deflection_vector(lower, dny)
+            d -= _deflection_vector(lower, ny[0])
+            dd -= _deflection_vector(lower, dny[0])
         return d, dd
 
     def _assemble_constant(self):
-        cache = {}
-        blocks = {"M": [], "C": [], "K": []}
-        for le in self.lengths:
-            key = round(float(le), 12)
-            if key not in cache:
-                cache[key] = self.element_matrices(float(le))
-            for name, mat in zip("MCK", cache[key]):
-                blocks[name].append(mat)
-        self._M = self._scatter(np.arange(self.n_elements), np.array(blocks["M"]))
-        self._C0 = self._scatter(np.arange(self.n_elements), np.array(blocks["C"]))
-        self._K0 = self._scatter(np.arange(self.n_elements), np.array(blocks["K"]))
+        lengths, which = np.unique(self.lengths, return_inverse=True)
+        blocks = np.array([self.element_matrices(float(le)) for le in lengths])
+        #: ``[3, n_elements, 12, 12]``: M, C and K of every element without the pads.
+        self.element_blocks = blocks[which.ravel()].transpose(1, 0, 2, 3)
+        elements = np.arange(self.n_elements)
+        self._M, self._C0, self._K0 = (self._scatter(elements, b) for b in self.element_blocks)
 
     def _scatter(self, elements: np.ndarray, mats: np.ndarray) -> sp.csr_matrix:
         """Assemble 12x12 matrices of the given elements into a free-DOF sparse matrix."""
@@ -210,29 +205,31 @@ class Track:
         hi = int(np.floor((self.nodes[-1] + shift) / p.pad_spacing + 1e-12))
         return np.arange(lo, hi + 1) * p.pad_spacing - shift
 
-    def pad_matrices(self, t: float):
-        """Pad contributions ``(C_pad, K_pad)`` at time ``t`` (zero for smeared pads).
-
-        A pad exactly on a node belongs to the element on its right.
-        """
-        zero = sp.csr_matrix((self.n_dof, self.n_dof))
+    def pad_blocks(self, t: float):
+        """The discrete pads at time ``t``: ``(elements, C_pad, K_pad)``, the element of
+        each pad and its 12x12 damping and stiffness (empty for smeared pads). A pad
+        exactly on a node belongs to the element on its right; each element holds at
+        most one pad (``element_length <= spacing``)."""
         if not self.params.discrete_pads:
-            return zero, zero
+            return np.zeros(0, dtype=int), np.zeros((0, 12, 12)), np.zeros((0, 12, 12))
         r = self.pad_positions(t)
         e = np.clip(np.searchsorted(self.nodes, r, side="right") - 1, 0, self.n_elements - 1)
-        le = self.lengths[e]
-        xi = (r - self.nodes[e]) / le
-        d = np.zeros((len(r), 12))
-        dd = np.zeros((len(r), 12))
-        for i in range(len(r)):
-            di, ddi = self._relative(0, 1, xi[i : i + 1], le[i])
-            d[i], dd[i] = di[0], ddi[0]
-        pad = self.params.pad
-        dtd = np.einsum("pi,pj->pij", d, d)
-        dtdd = np.einsum("pi,pj->pij", d, dd)
-        c = self._scatter(e, pad.c * dtd)
-        k = self._scatter(e, pad.k * dtd - pad.c * self.speed * dtdd)
-        return c, k
+        if len(np.unique(e)) != len(e):
+            raise ValueError("more than one pad in an element: element_length > spacing")
+        pad, V = self.params.pad, self.speed
+        c = np.zeros((len(r), 12, 12))
+        k = np.zeros((len(r), 12, 12))
+        for i, (element, ri) in enumerate(zip(e, r)):
+            le = self.lengths[element]
+            d, dd = self._relative(0, 1, (ri - self.nodes[element]) / le, le)
+            c[i] = (pad.c * d)[:, None] * d
+            k[i] = (pad.k * d)[:, None] * d - ((pad.c * V) * d)[:, None] * dd
+        return e, c, k
+
+    def pad_matrices(self, t: float):
+        """Pad contributions ``(C_pad, K_pad)`` at time ``t`` as sparse matrices."""
+        e, c, k = self.pad_blocks(t)
+        return self._scatter(e, c), self._scatter(e, k)
 
     @property
     def M(self) -> sp.csr_matrix:

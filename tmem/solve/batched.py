@@ -25,16 +25,21 @@ import numpy as np
 import taichi as ti
 
 from tmem.errors import ConvergenceError
+from tmem.irregularity.synthesis import catmull_rom
 from tmem.metrics import metrics_from_reductions
 from tmem.model import Model
 from tmem.model.track import LAYERS
 from tmem.result import SERIES, Result
-from tmem.solve.assembly import BW, WIDTH, TrackAssembly, band_matvec, banded_lu, solve_band
+from tmem.solve.assembly import BW, WIDTH, band_matrices, band_matvec, banded_lu, solve_band
 from tmem.solve.equilibrium import static_equilibrium
+from tmem.solve.newton import newton_change
 from tmem.solve.plan import NEWMARK_BETA, Plan
 from tmem.solve.runtime import init_taichi
 
 CPU_CHUNK = 512
+#: The numpy code's interpolation and Newton stop, compiled into the kernels.
+catmull_rom_ti = ti.func(catmull_rom)
+newton_change_ti = ti.func(newton_change)
 #: Channels of the recorded series (``BatchedEngine.series[slot, step, channel, wheel]``).
 FORCE, RAIL, WHEEL, IRREGULARITY = (SERIES.index(name) for name in SERIES)
 
@@ -107,14 +112,13 @@ class BatchedEngine:
         self.n, self.nw = model.track.n_dof, model.n_wheels
         self._allocate(self._precompute())
 
-    # -- precomputation (numpy + Taichi assembly, float64) -------------------------------
+    # -- precomputation (numpy, float64; the LU by a Taichi kernel) -----------------------
     def _precompute(self) -> dict:
         """The matrices the kernels read, as numpy arrays (float64)."""
         model, plan = self.model, self.plan
         track = model.track
         n = track.n_dof
-        asm = TrackAssembly(track)
-        bands = [asm.band(plan.time(q)) for q in range(plan.n_phases)]
+        bands = [band_matrices(track, plan.time(q)) for q in range(plan.n_phases)]
         M = bands[0][0]
         C = np.stack([b[1] for b in bands])
         A = np.stack([b[2] + plan.a0 * M + plan.a1 * b[1] for b in bands])
@@ -347,9 +351,7 @@ class BatchedEngine:
             for m in ti.static(range(c + 1, nw)):
                 acc -= J[c, m] * dF[m]
             dF[c] = acc / J[c, c]
-        Fn = F - dF
-        change = ti.abs(dF).max() / ti.max(ti.abs(Fn).max(), 1.0)
-        return dF, change
+        return dF, newton_change_ti(dF, F - dF)
 
     @ti.func
     def catmull_rom(self, lane_row, x):
@@ -363,9 +365,7 @@ class BatchedEngine:
         p1 = self.profile_z[lane_row, i % np_]
         p2 = self.profile_z[lane_row, (i + 1) % np_]
         p3 = self.profile_z[lane_row, (i + 2) % np_]
-        return p1 + 0.5 * t * (
-            (p2 - p0) + t * ((2 * p0 - 5 * p1 + 4 * p2 - p3) + t * (3 * (p1 - p2) + p3 - p0))
-        )
+        return catmull_rom_ti(p0, p1, p2, p3, t)
 
     @ti.func
     def contact_newton(self, r, q, xs, wramp):

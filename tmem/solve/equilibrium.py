@@ -11,6 +11,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from tmem.errors import ConvergenceError
+from tmem.solve.newton import newton_change
 
 
 def static_equilibrium(model, tol: float = 1e-8, max_iter: int = 50):
@@ -40,7 +41,7 @@ def static_equilibrium(model, tol: float = 1e-8, max_iter: int = 50):
         J = (K + B @ sp.diags(kt) @ B.T).tocsc()
         Z = Z - spla.spsolve(J, residual)
         F_new = contact.force(model.compression(Z, z0))
-        change = np.max(np.abs(F_new - F)) / max(np.max(np.abs(F_new)), 1.0)
+        change = newton_change(F_new - F, F_new)
         F = F_new
         if change < tol:
             return Z, F

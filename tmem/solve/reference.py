@@ -26,6 +26,7 @@ from tmem.model import Model
 from tmem.model.track import LAYERS
 from tmem.result import Result
 from tmem.solve.equilibrium import static_equilibrium
+from tmem.solve.newton import newton_change
 from tmem.solve.plan import NEWMARK_BETA, PhaseMatrices, Plan
 
 Profile = Callable[[np.ndarray], np.ndarray]
@@ -77,7 +78,7 @@ class ReferenceEngine:
             x -= Y @ np.linalg.solve(S, kt * (B.T @ x))
             u = u - x
             F_new = contact.force(self.delta0 + model.compression(u, z))
-            change = np.max(np.abs(F_new - F)) / max(np.max(np.abs(F_new)), 1.0)
+            change = newton_change(F_new - F, F_new)
             F = F_new
             if change < self.newton_tol:
                 return u, F

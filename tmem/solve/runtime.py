@@ -38,9 +38,3 @@ def init_taichi(arch: str = "cpu", precision: str = "f64") -> None:
     if arch != "cpu" and ti.lang.impl.current_cfg().arch == ti.cpu:
         raise TmemError(f"solver.arch={arch!r}: not available here (Taichi fell back to cpu)")
     _STATE["key"] = key
-
-
-def ensure_taichi() -> None:
-    """Initialise Taichi (cpu, f64) unless an engine already did."""
-    if _STATE["key"] is None:
-        init_taichi()

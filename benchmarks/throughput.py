@@ -20,7 +20,7 @@ import numpy as np
 import taichi as ti
 
 import tmem
-from tmem.config import build, irregularity_profile, run_profiles
+from tmem.scenario import Scenario
 from tmem.solve.batched import CPU_CHUNK, BatchedEngine
 from tmem.solve.plan import Plan
 from tmem.solve.reference import ReferenceEngine
@@ -44,11 +44,12 @@ class FloorEngine(BatchedEngine):
 
 
 def scenario(steps: int | None):
-    """Model, full plan, a window plan of ``steps`` steps (None: full) and profiles."""
-    cfg = tmem.load_config(["irregularity=chinese"])
-    model, plan = build(cfg)
+    """The scenario, its model and full plan, and a window plan of ``steps`` steps (None:
+    full)."""
+    sc = Scenario.from_config(tmem.load_config(["irregularity=chinese"]))
+    model, plan = sc.model, sc.plan
     window = plan if steps is None else Plan(**{**plan.__dict__, "n_steps": steps, "lead_in": 0.0})
-    return cfg, model, plan, window
+    return sc, model, plan, window
 
 
 def memory_per_realisation(eng: BatchedEngine) -> int:
@@ -59,8 +60,8 @@ def memory_per_realisation(eng: BatchedEngine) -> int:
     return int((vec_fields + prof) * itemsize + 3 * 8 * max(eng.nw, 1))
 
 
-def time_batched(model, plan, window, cfg, batch, threads, precision, lanes, full=False):
-    profs = run_profiles(cfg, model, plan, 0, range(batch))
+def time_batched(model, plan, window, sc, batch, threads, precision, lanes, full=False):
+    profs = sc.profiles(0, range(batch))
     grid = profs[0].grid
     eng = FloorEngine(
         model,
@@ -108,10 +109,10 @@ def time_batched(model, plan, window, cfg, batch, threads, precision, lanes, ful
     }
 
 
-def time_reference(model, plan, cfg, steps):
+def time_reference(model, plan, sc, steps):
     window = Plan(**{**plan.__dict__, "n_steps": steps, "lead_in": 0.0})
     eng = ReferenceEngine(model, window)
-    prof = irregularity_profile(cfg, 0, plan, model)
+    prof = sc.profile(0)
     t0 = time.perf_counter()
     eng.run(prof)  # factorises every phase once
     setup_and_run = time.perf_counter() - t0
@@ -138,7 +139,7 @@ def main():
     parser.add_argument("--out", default=str(HERE / "results" / "throughput.json"))
     args = parser.parse_args()
     window_steps = 400 if args.quick else 1500
-    cfg, model, plan, window = scenario(window_steps)
+    sc, model, plan, window = scenario(window_steps)
     info = {
         "scenario": "CRH3, CRTS II, 200 km/h, Chinese mean, 20 m + 150 m",
         "n_steps": plan.n_steps,
@@ -150,22 +151,22 @@ def main():
         "cpu": _cpu_name(),
     }
     print(json.dumps(info, indent=1))
-    rows = [time_reference(model, plan, cfg, 300 if args.quick else 600)]
+    rows = [time_reference(model, plan, sc, 300 if args.quick else 600)]
     print(rows[-1])
     configs = [(64, 2, "f64", 16), (16, 2, "f64", 16), (64, 1, "f64", 16), (64, 2, "f32", 16)]
     if not args.quick:
         configs += [(64, 2, "f64", 32), (128, 2, "f32", 32)]
     for batch, threads, precision, lanes in configs:
-        rows.append(time_batched(model, plan, window, cfg, batch, threads, precision, lanes))
+        rows.append(time_batched(model, plan, window, sc, batch, threads, precision, lanes))
         print({k: rows[-1][k] for k in ("threads", "batch_size", "lanes", "precision",
                                         "realisations_per_hour", "ratio_to_floor")})  # fmt: skip
     if not args.quick:
-        rows.append(time_batched(model, plan, window, cfg, 64, 2, "f64", 16, full=True))
+        rows.append(time_batched(model, plan, window, sc, 64, 2, "f64", 16, full=True))
         print("full run", rows[-1]["realisations_per_hour"])
     # The machine is shared: time the reference again at the end and keep its faster run
     # (the ratios below are then the least favourable to the batched engine).
     first = rows[0]
-    again = time_reference(model, plan, cfg, 300 if args.quick else 600)
+    again = time_reference(model, plan, sc, 300 if args.quick else 600)
     best = min(first, again, key=lambda r: r["seconds_per_realisation"])
     rows[0] = {
         **best,

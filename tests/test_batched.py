@@ -6,8 +6,8 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 import tmem
-from tmem.config import build, irregularity_profile, run_profiles
 from tmem.irregularity import Profile
+from tmem.scenario import Scenario, build
 from tmem.solve.assembly import band_from_sparse, band_matrices
 from tmem.solve.batched import BatchedEngine
 from tmem.solve.equilibrium import static_equilibrium
@@ -70,8 +70,9 @@ AGREEMENT = {
 def test_batched_agrees_with_reference(case):
     overrides, sine = AGREEMENT[case]
     cfg = tmem.load_config(SHORT + overrides)
-    model, plan = build(cfg)
-    profile = irregularity_profile(cfg, 0, plan, model)
+    scenario = Scenario.from_config(cfg)
+    model, plan = scenario.model, scenario.plan
+    profile = scenario.profile(0)
     if sine is not None:
         profile = big_sine(profile, *sine)
     ref = ReferenceEngine(model, plan).run(profile)
@@ -104,10 +105,11 @@ def test_batched_agrees_with_reference(case):
 
 def test_condensed_newton_step_equals_full_system_newton_step():
     cfg = tmem.load_config(["irregularity=chinese"])
-    model, plan0 = build(cfg)
+    scenario = Scenario.from_config(cfg)
+    model, plan0 = scenario.model, scenario.plan
     # One step, full irregularity at once (no ramp) so the contact is strongly nonlinear.
     plan = Plan(plan0.speed, plan0.dt, plan0.n_phases, 1, 0.0, plan0.speed * plan0.dt, 0.0)
-    profile = irregularity_profile(cfg, 0, plan0, model)
+    profile = scenario.profile(0)
     profile = big_sine(profile, 2e-4, 3.0)
     # One Newton iteration per step (tolerance never binds).
     eng = engine_for(model, plan, profile, newton_tol=1e30, max_iter=1)
@@ -142,7 +144,7 @@ def test_realisation_is_bit_identical_in_any_batch():
     model, plan = build(cfg)
     lanes = cfg.solver.lanes
     assert lanes == 16
-    profs = run_profiles(cfg, model, plan, 0, range(64))
+    profs = Scenario.from_config(cfg).profiles(0, range(64))
     grid = profs[0].grid
 
     def metrics(batch, realisations, threads):
@@ -164,8 +166,9 @@ def test_realisation_is_bit_identical_in_any_batch():
 @pytest.mark.slow  # 40 s of f32 kernels
 def test_f32_metrics_agree_with_f64():
     cfg = tmem.load_config(SHORT + ["irregularity=chinese"])
-    model, plan = build(cfg)
-    profile = irregularity_profile(cfg, 0, plan, model)
+    scenario = Scenario.from_config(cfg)
+    model, plan = scenario.model, scenario.plan
+    profile = scenario.profile(0)
     f64 = engine_for(model, plan, profile).run([0], [profile]).metrics[0]
     f32 = engine_for(model, plan, profile, precision="f32").run([0], [profile]).metrics[0]
     for key in ("contact_force_max", "contact_force_min", "rail_displacement_max"):

@@ -4,8 +4,8 @@ import pytest
 from test_moving_load import rail_properties, winkler_overrides
 
 import tmem
-from tmem.config import track_params
 from tmem.model.dispersion import critical_speed, phase_velocity
+from tmem.scenario import track_params
 
 
 def test_winkler_beam_critical_speed_matches_closed_form():

@@ -3,10 +3,10 @@
 import numpy as np
 
 import tmem
-from tmem.config import track_params, vehicle
 from tmem.model import Model
 from tmem.model.contact import LinearContact
 from tmem.model.track import Support, Track, build_mesh
+from tmem.scenario import track_params, vehicle
 from tmem.solve.plan import Plan
 from tmem.solve.reference import ReferenceEngine
 

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from tmem.config import validated
 from tmem.store import read_config
 
 CASES = [
@@ -153,7 +154,8 @@ def test_summarise_checks_the_stored_config_and_never_resolves_it(tmp_path, monk
     assert proc.returncode == 0, proc.stderr
     report = (tmp_path / "report.md").read_text()
     assert "${oc.env:TMEM_SECRET}" in report and secret not in report + proc.stdout
-    assert read_config(tmp_path).irregularity.type == "${oc.env:TMEM_SECRET}"
+    stored_cfg = validated(read_config(tmp_path), "config.yaml")
+    assert stored_cfg.irregularity.type == "${oc.env:TMEM_SECRET}"
     numeric = stored.replace("speed_kmh: 200.0", "speed_kmh: ${oc.env:TMEM_SECRET}")
     (tmp_path / "config.yaml").write_text(numeric)
     proc = summarise(tmp_path)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import tmem
-from tmem.config import build
+from tmem.scenario import build
 from tmem.solve.equilibrium import static_equilibrium
 from tmem.solve.reference import ReferenceEngine
 

@@ -13,6 +13,7 @@ import pytest
 import tmem
 from tmem.errors import TmemError, TmemWarning
 from tmem.grid import grid_point, stream_seed
+from tmem.scenario import Scenario
 from tmem.study import BatchPlan, run_study, write_outputs
 
 TINY = [
@@ -27,7 +28,7 @@ TINY = [
 @pytest.mark.slow  # 65 s; the damaged-batch test resumes in the default run
 def test_study_stores_batches_and_resumes(tmp_path):
     cfg = tmem.load_config([*TINY, "n_realisations=6"])
-    summary = run_study(cfg, tmp_path, progress=False)
+    summary = run_study(Scenario.from_config(cfg), tmp_path, progress=False)
     batches = sorted((tmp_path / "batches").glob("batch_*.parquet"))
     assert [b.name for b in batches] == ["batch_00000.parquet", "batch_00001.parquet"]
     rows = pd.read_parquet(tmp_path / "realisations.parquet")
@@ -42,7 +43,7 @@ def test_study_stores_batches_and_resumes(tmp_path):
     # Resume after losing the second batch: only it is recomputed, the rows are the same.
     batches[1].unlink()
     mtime = batches[0].stat().st_mtime_ns
-    run_study(cfg, tmp_path, progress=False)
+    run_study(Scenario.from_config(cfg), tmp_path, progress=False)
     assert batches[0].stat().st_mtime_ns == mtime
     again = pd.read_parquet(tmp_path / "realisations.parquet")
     pd.testing.assert_frame_equal(again, rows)
@@ -78,7 +79,7 @@ def test_study_rows_agree_between_engines(tmp_path, irregularity):
     rows = {}
     for engine in ("batched", "reference"):
         cfg = tmem.load_config([*TINY, *extra, f"engine={engine}"])
-        run_study(cfg, tmp_path / engine, progress=False)
+        run_study(Scenario.from_config(cfg), tmp_path / engine, progress=False)
         rows[engine] = pd.read_parquet(tmp_path / engine / "realisations.parquet")
     batched, reference = rows["batched"], rows["reference"]
     assert list(batched.columns) == list(reference.columns)
@@ -95,7 +96,7 @@ def test_study_rows_agree_between_engines(tmp_path, irregularity):
 
 def test_damaged_batch_is_named_and_computed_again(tmp_path):
     cfg = tmem.load_config([*TINY, "n_realisations=10", "record=[9]"])
-    run_study(cfg, tmp_path, progress=False)
+    run_study(Scenario.from_config(cfg), tmp_path, progress=False)
     clean = pd.read_parquet(tmp_path / "realisations.parquet")
     first, second, last = (tmp_path / "batches" / f"batch_0000{k}.parquet" for k in range(3))
     data = first.read_bytes()
@@ -105,7 +106,7 @@ def test_damaged_batch_is_named_and_computed_again(tmp_path):
     kept = tmp_path / "batches" / "batch_00003.parquet"  # not a batch of this study
     kept.write_bytes(data)
     with pytest.warns(TmemWarning) as caught:
-        run_study(cfg, tmp_path, progress=False)
+        run_study(Scenario.from_config(cfg), tmp_path, progress=False)
     messages = [str(w.message) for w in caught]
     assert any(str(first) in m and "unreadable (ArrowInvalid)" in m for m in messages)
     assert any(str(second) in m and "realisations 4..7" in m for m in messages)
@@ -270,7 +271,7 @@ def test_common_random_numbers_shrink_the_error_of_a_difference(tmp_path):
             point = {"track.subgrade.k": k}
             cfg = tmem.load_config([*TINY, f"n_realisations={n}", f"track.subgrade.k={k}",
                                     f"crn={str(crn).lower()}"])  # fmt: skip
-            run_study(cfg, tmp_path / f"{crn}-{k:g}", point, progress=False)
+            run_study(Scenario.from_config(cfg), tmp_path / f"{crn}-{k:g}", point, progress=False)
             rows.append(pd.read_parquet(tmp_path / f"{crn}-{k:g}" / "realisations.parquet"))
         same_stream = rows[0]["seed"].iloc[0] == rows[1]["seed"].iloc[0]
         assert same_stream == crn

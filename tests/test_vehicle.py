@@ -4,8 +4,8 @@ import numpy as np
 import scipy.linalg as sla
 
 import tmem
-from tmem.config import build, vehicle
 from tmem.model.vehicle import GRAVITY
+from tmem.scenario import build, vehicle
 from tmem.solve.equilibrium import static_equilibrium
 
 

@@ -3,7 +3,7 @@
 Public API::
 
     cfg = tmem.load_config(["speed_kmh=250", "track.subgrade.k=40e6"])
-    result = tmem.simulate(cfg, realisation=0)
+    result = tmem.simulate(cfg, realisation=0)   # or tmem.Scenario.from_config(cfg)
     result.metrics["contact_force_max"], result.profile("rail")
 """
 
@@ -14,8 +14,9 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from tmem.result import Result
+from tmem.scenario import Scenario
 
-__all__ = ["CONFIG_DIR", "Result", "load_config", "simulate", "simulate_batch"]
+__all__ = ["CONFIG_DIR", "Result", "Scenario", "load_config", "simulate", "simulate_batch"]
 
 #: The package's Hydra configuration directory.
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "conf"
@@ -35,42 +36,44 @@ def load_config(overrides: list[str] | None = None, hydra: bool = False) -> Dict
         )
 
 
-def simulate(cfg: DictConfig, realisation: int = 0, irregularity=None) -> Result:
+def simulate(cfg: DictConfig | Scenario, realisation: int = 0, irregularity=None) -> Result:
     """Simulate one realisation of the configured scenario with the configured engine.
 
-    ``irregularity``: a callable ``z(x)`` (m, rail top raised positive) of the ground
-    coordinate ``x`` (m), overriding the configured irregularity (reference engine only
-    for arbitrary callables; the batched engine takes sampled profiles). ``realisation``
-    selects the random stream ``(cfg.seed, realisation)``.
+    ``cfg``: a composed config or a :class:`Scenario` built from one. ``irregularity``: a
+    callable ``z(x)`` (m, rail top raised positive) of the ground coordinate ``x`` (m),
+    overriding the configured irregularity (reference engine only for arbitrary
+    callables; the batched engine takes sampled profiles). ``realisation`` selects the
+    random stream ``(cfg.seed, realisation)``.
     """
-    from tmem.config import build, irregularity_profile
-    from tmem.solve.reference import ReferenceEngine
-    from tmem.study import batched_engine, newton_keys
+    from tmem.study import batched_engine, newton_keys, reference_engine
 
-    model, plan = build(cfg)
+    scenario = _scenario(cfg)
     if irregularity is None:
-        irregularity = irregularity_profile(cfg, realisation, plan, model)
-    with newton_keys(cfg):
-        if cfg.engine == "reference" or not _is_sampled(irregularity):
-            s = cfg.solver
-            engine = ReferenceEngine(model, plan, s.newton_tol, s.newton_max_iter)
-            return engine.run(irregularity)
-        engine = batched_engine(cfg, model, plan, 1, [realisation], irregularity)
+        irregularity = scenario.profile(realisation)
+    with newton_keys(scenario.solver):
+        if scenario.engine == "reference" or not _is_sampled(irregularity):
+            return reference_engine(scenario).run(irregularity)
+        engine = batched_engine(scenario, 1, [realisation], irregularity)
         return engine.run([realisation], [irregularity]).records[realisation]
 
 
-def simulate_batch(cfg: DictConfig, realisations):
+def simulate_batch(cfg: DictConfig | Scenario, realisations):
     """Metrics of any number of realisations with the configured engine (SPEC 7 names),
-    and the full Results of those listed in ``cfg.record``: a
+    and the full Results of those listed in ``record``: a
     :class:`~tmem.solve.batched.BatchOutput`, in ``solver.batch_size`` batches.
-    Realisation ``i`` uses the profile of ``(cfg.seed, i)`` (with common random numbers;
+    Realisation ``i`` uses the profile of ``(seed, i)`` (with common random numbers;
     see :func:`tmem.grid.stream_seed`); its numbers do not depend on the rest of the
     batch."""
     from tmem.study import BatchRunner
 
+    scenario = _scenario(cfg)
     realisations = [int(r) for r in realisations]
-    size = max(min(int(cfg.solver.batch_size), len(realisations)), 1)
-    return BatchRunner(cfg, size).run_all(realisations)
+    size = max(min(scenario.solver.batch_size, len(realisations)), 1)
+    return BatchRunner(scenario, size).run_all(realisations)
+
+
+def _scenario(cfg) -> Scenario:
+    return cfg if isinstance(cfg, Scenario) else Scenario.from_config(cfg)
 
 
 def _is_sampled(profile) -> bool:

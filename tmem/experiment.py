@@ -26,6 +26,7 @@ from tmem.config import register
 from tmem.errors import TmemError, TmemWarning
 from tmem.grid import grid_point
 from tmem.report import console_table
+from tmem.scenario import Scenario
 from tmem.store import check_writable
 from tmem.study import prepare, run_study
 
@@ -34,6 +35,8 @@ INFO_FLAGS = ("--cfg", "-c", "--info", "-i", "--help", "-h", "--hydra-help", "--
               "--shell-completion", "-sc")  # fmt: skip
 #: Run directories that existed before this command (a refused run leaves them).
 EXISTED: set[str] = set()
+#: The scenario the pre-check built, by its config, for the job that runs the same one.
+CHECKED: dict[str, Scenario] = {}
 
 
 @hydra.main(config_path=str(tmem.CONFIG_DIR), config_name="config", version_base=None)
@@ -42,7 +45,8 @@ def main(cfg: DictConfig) -> None:
     run_dir = hc.runtime.output_dir
     try:
         point = grid_point(list(hc.overrides.task), cfg)
-        summary = run_study(cfg, run_dir, point)
+        scenario = CHECKED.get(OmegaConf.to_yaml(cfg)) or Scenario.from_config(cfg)
+        summary = run_study(scenario, run_dir, point)
     except TmemError as err:
         # Hydra made the run directory; a refused run leaves none behind.
         if str(Path(run_dir).absolute()) not in EXISTED and not any(Path(run_dir).iterdir()):
@@ -53,8 +57,9 @@ def main(cfg: DictConfig) -> None:
         print(f"\ntmem: interrupted; the finished batches are stored in {run_dir}: rerun the "
               "same command to resume", file=sys.stderr)  # fmt: skip
         sys.exit(130)
-    print(console_table(summary, cfg.statistics.confidence))
-    print(f"\n{cfg.n_realisations} realisations; results in {run_dir} (report.md, recording.rrd)")
+    print(console_table(summary, scenario.statistics.confidence))
+    n = scenario.n_realisations
+    print(f"\n{n} realisations; results in {run_dir} (report.md, recording.rrd)")
 
 
 def show_warning(message, category, filename, lineno, file=None, line=None):
@@ -140,7 +145,9 @@ def check_overrides(argv: list[str]) -> None:
         key, run_dir = run_directory(argv, overrides)
         check_writable(run_dir, key)
         # A sweep's jobs check their own directories (a +sweep= grid is not in argv).
-        prepare(cfg, run_dir, grid_point(overrides, cfg))
+        scenario = Scenario.from_config(cfg)
+        prepare(scenario, run_dir, grid_point(overrides, cfg))
+        CHECKED[OmegaConf.to_yaml(cfg)] = scenario
     except TmemError as err:
         print(f"tmem: error: {err}", file=sys.stderr)
         sys.exit(2)

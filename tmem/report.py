@@ -17,10 +17,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
-from omegaconf import DictConfig  # noqa: E402
 
 from tmem import stats  # noqa: E402
 from tmem.metrics import HEADLINE  # noqa: E402
+from tmem.scenario import Outputs  # noqa: E402
 from tmem.store import atomic_write, remove_temporaries  # noqa: E402
 
 
@@ -79,33 +79,19 @@ def console_table(summary: pd.DataFrame, confidence: float = 0.95) -> str:
     return "\n".join(lines)
 
 
-def scenario_lines(cfg: DictConfig, point: dict, n: int) -> list[str]:
-    """The scenario in a few Markdown bullet lines."""
-    t, irr = cfg.track, cfg.irregularity
-    spectrum = irr.type + (f", {irr.percentile:g} %" if irr.type == "chinese" else "")
-    lines = [
-        f"- speed {cfg.speed_kmh:g} km/h; {n} realisations, seed {cfg.seed}, "
-        f"common random numbers {'on' if cfg.crn else 'off'}",
-        f"- pads {t.pads}, k1 = {t.pad.k:.4g} N/m, c1 = {t.pad.c:.4g} N s/m; "
-        f"mortar k2 = {t.mortar.k:.4g} N/m^2, c2 = {t.mortar.c:.4g} N s/m^2; "
-        f"subgrade k3 = {t.subgrade.k:.4g} N/m^2, c3 = {t.subgrade.c:.4g} N s/m^2",
-        f"- irregularity: {spectrum}; {cfg.simulation.travel:g} m recorded after "
-        f"{cfg.simulation.lead_in:g} m lead-in",
-    ]
-    if point:
-        lines.append("- grid point: " + ", ".join(f"`{k}={v}`" for k, v in point.items()))
-    return lines
-
-
-def write_study_report(run_dir, rows, summary, point: dict, cfg: DictConfig, records) -> Path:
+def write_study_report(run_dir, rows, summary, point: dict, outputs: Outputs, records) -> Path:
     """``report.md`` and ``figures/*.png`` of one job in ``run_dir``; returns the report."""
     run_dir = Path(run_dir)
     remove_temporaries(run_dir / "figures")
     table = summary.set_index("metric")
     names = _headline(table.index)
     n = len(rows)
-    out = ["# tmem study report", "", *scenario_lines(cfg, point, n), ""]
-    conf = f"{100 * cfg.statistics.confidence:g} %"
+    out = ["# tmem study report", "", *outputs.description, f"- {n} realisations"]
+    if point:
+        out.append("- grid point: " + ", ".join(f"`{k}={v}`" for k, v in point.items()))
+    confidence = outputs.statistics.confidence
+    conf = f"{100 * confidence:g} %"
+    out.append("")
     out += [
         f"## Metrics ({conf} intervals)",
         "",
@@ -129,7 +115,7 @@ def write_study_report(run_dir, rows, summary, point: dict, cfg: DictConfig, rec
     out += ["", "All statistics of every metric: `summary.csv`. One row per realisation: "
             "`realisations.parquet`.", ""]  # fmt: skip
     if n >= 2 and names:
-        out += _convergence_section(rows, names, cfg.statistics.confidence)
+        out += _convergence_section(rows, names, confidence)
         fig, axes = _grid(len(names))
         for ax, m in zip(axes, names):
             scale = HEADLINE[m][0]
@@ -143,7 +129,7 @@ def write_study_report(run_dir, rows, summary, point: dict, cfg: DictConfig, rec
         fig, axes = _grid(len(names))
         for ax, m in zip(axes, names):
             scale = HEADLINE[m][0]
-            k, mean, half = stats.running_interval(rows[m] * scale, cfg.statistics.confidence)
+            k, mean, half = stats.running_interval(rows[m] * scale, confidence)
             ax.fill_between(k, mean - half, mean + half, color="C0", alpha=0.25, lw=0)
             ax.plot(k, mean, color="C0")
             ax.set_xscale("log")

@@ -26,7 +26,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import yaml
-from omegaconf import DictConfig, OmegaConf
 
 from tmem.errors import TmemError, TmemWarning
 from tmem.result import SERIES
@@ -64,19 +63,20 @@ class Store:
         self.point = dict(point or {})
 
     @classmethod
-    def create(cls, run_dir, cfg: DictConfig, point: dict | None = None) -> Store:
-        """The store of a run of ``cfg``: refuses (before writing anything) a directory
-        that holds results of another config; then makes the folders, removes a killed
-        run's temporaries and writes ``config.yaml`` and ``point.yaml``."""
+    def create(cls, run_dir, config: dict, point: dict | None = None) -> Store:
+        """The store of a run of ``config`` (plain data): refuses (before writing
+        anything) a directory that holds results of another config; then makes the
+        folders, removes a killed run's temporaries and writes ``config.yaml`` and
+        ``point.yaml``."""
         store = cls(run_dir, point)
-        check_compatible(store.dir, cfg)
+        check_compatible(store.dir, config)
         for folder in (store.batches, store.records):
             folder.mkdir(parents=True, exist_ok=True)
         for folder in (store.dir, store.batches, store.records):
             remove_temporaries(folder)
-        text = OmegaConf.to_yaml(_without(cfg, ("hydra",)))
+        text = _yaml(_without(config, ("hydra",)))
         atomic_write(store.dir / "config.yaml", lambda p: p.write_text(text))
-        point_text = OmegaConf.to_yaml(OmegaConf.create(store.point))
+        point_text = _yaml(store.point)
         atomic_write(store.dir / "point.yaml", lambda p: p.write_text(point_text))
         return store
 
@@ -181,24 +181,33 @@ def _read(path: Path) -> pd.DataFrame:
         ) from None
 
 
-def check_compatible(run_dir: Path, cfg: DictConfig) -> None:
-    """Refuse ``run_dir`` if it holds batches of a config other than ``cfg`` (up to the
-    keys a resume may change)."""
+def check_compatible(run_dir: Path, config: dict) -> None:
+    """Refuse ``run_dir`` if it holds batches of a config other than ``config`` (plain
+    data; up to the keys a resume may change)."""
     run_dir = Path(run_dir)
     if (run_dir / "config.yaml").exists() and any((run_dir / "batches").glob("batch_*.parquet")):
-        if _comparable(read_config(run_dir)) != _comparable(cfg):
+        stored = _load_yaml(run_dir / "config.yaml")
+        if not isinstance(stored, dict) or _without(stored, RESUME_FREE) != _without(
+            config, RESUME_FREE
+        ):
             raise TmemError(
                 f"{run_dir}: holds results of a different config; "
                 "choose another run directory (hydra.run.dir=...) to start afresh"
             )
 
 
+def existing_ancestor(path) -> Path:
+    """``path`` (absolute) or its nearest ancestor that exists."""
+    existing = Path(path).absolute()
+    while not existing.exists():
+        existing = existing.parent
+    return existing
+
+
 def check_writable(path, key: str) -> None:
     """Refuse a run directory that is a file, lies under a file, or cannot be written."""
     path = Path(path).absolute()
-    existing = path
-    while not existing.exists():
-        existing = existing.parent
+    existing = existing_ancestor(path)
     if not existing.is_dir():
         raise TmemError(f"{key}={str(path)!r}: {existing} is a file, not a directory")
     try:
@@ -233,17 +242,15 @@ def metric_columns(rows: pd.DataFrame, point: dict) -> list[str]:
     return [c for c in rows.columns if c not in ID_COLUMNS and c not in point]
 
 
-def read_config(run_dir) -> DictConfig:
-    """The config a run directory was made with, checked against the schema. Loaded
-    literally: an interpolation (``${oc.env:...}``) found in it stays text and is never
-    resolved (stored configs are written resolved, so none is expected)."""
-    from tmem.config import validated
-
+def read_config(run_dir) -> dict:
+    """The config a run directory was made with, as plain data. Loaded literally: an
+    interpolation (``${oc.env:...}``) found in it stays text and is never resolved
+    (stored configs are written resolved, so none is expected)."""
     path = Path(run_dir) / "config.yaml"
     plain = _load_yaml(path)
     if not isinstance(plain, dict):
         raise TmemError(f"{path}: not a config (a mapping of keys)")
-    return validated(_literal(plain), str(path))
+    return _literal(plain)
 
 
 def _literal(node):
@@ -255,13 +262,9 @@ def _literal(node):
     return node.replace("${", "\\${") if isinstance(node, str) else node
 
 
-def _comparable(cfg: DictConfig) -> DictConfig:
-    """The config without the keys a resume may change."""
-    return _without(cfg, RESUME_FREE)
+def _without(config: dict, keys) -> dict:
+    return {k: v for k, v in config.items() if k not in keys}
 
 
-def _without(cfg: DictConfig, keys) -> DictConfig:
-    plain = OmegaConf.to_container(cfg, resolve=True)
-    for key in keys:
-        plain.pop(key, None)
-    return OmegaConf.create(plain)
+def _yaml(data: dict) -> str:
+    return yaml.safe_dump(data, sort_keys=False)

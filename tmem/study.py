@@ -11,15 +11,13 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from omegaconf import DictConfig
 from tqdm import tqdm
 
 from tmem import stats
-from tmem.config import build, run_profiles
 from tmem.errors import ConfigError, ConvergenceError, TmemError
-from tmem.grid import stream_seed
 from tmem.metrics import metric_names
-from tmem.store import ID_COLUMNS, Store, check_compatible, metric_columns, read_config
+from tmem.scenario import Outputs, Scenario, Solver, Statistics
+from tmem.store import ID_COLUMNS, Store, check_compatible, existing_ancestor, metric_columns
 
 #: Bytes per stored value while a study is summarised: float64, held about four times
 #: over (the batches read, their concatenation, the sorted rows, the written table).
@@ -50,67 +48,71 @@ class BatchPlan:
 
 
 @contextmanager
-def newton_keys(cfg: DictConfig):
+def newton_keys(solver: Solver):
     """Name the config keys that govern Newton when it does not converge."""
     try:
         yield
     except ConvergenceError as err:
         raise ConvergenceError(
-            f"solver.newton_max_iter={cfg.solver.newton_max_iter}: {err}; raise it, or "
+            f"solver.newton_max_iter={solver.newton_max_iter}: {err}; raise it, or "
             "lower solver.dt_max"
         ) from None
 
 
-def batched_engine(cfg: DictConfig, model, plan, n: int, record, profile):
+def batched_engine(scenario: Scenario, n: int, record, profile):
     """A :class:`~tmem.solve.batched.BatchedEngine` for ``n`` realisations at a time
     (at most ``solver.batch_size``) on the sample grid of ``profile`` (None: smooth)."""
     from tmem.solve.batched import BatchedEngine
 
-    s = cfg.solver
+    s = scenario.solver
     return BatchedEngine(
-        model,
-        plan,
-        batch_size=min(int(s.batch_size), n),
-        lanes=int(s.lanes),
-        threads=int(s.threads) or None,
+        scenario.model,
+        scenario.plan,
+        batch_size=min(s.batch_size, n),
+        lanes=s.lanes,
+        threads=s.threads or None,
         arch=s.arch,
         precision=s.precision,
-        newton_tol=float(s.newton_tol),
-        max_iter=int(s.newton_max_iter),
+        newton_tol=s.newton_tol,
+        max_iter=s.newton_max_iter,
         record=record,
         profile_grid=None if profile is None else profile.grid,
     )
 
 
+def reference_engine(scenario: Scenario):
+    """A :class:`~tmem.solve.reference.ReferenceEngine` of the scenario."""
+    from tmem.solve.reference import ReferenceEngine
+
+    s = scenario.solver
+    return ReferenceEngine(scenario.model, scenario.plan, s.newton_tol, s.newton_max_iter)
+
+
 class BatchRunner:
-    """One engine for a scenario (``cfg.engine``), reused for every batch of realisations.
+    """One engine for a scenario (``scenario.engine``), reused for every batch of
+    realisations.
 
     Realisation ``i`` draws its profile from ``(seed, i)``; ``seed`` defaults to the
-    stream of ``cfg`` outside a sweep (see :func:`tmem.grid.stream_seed`). The batched
-    engine integrates a batch at once; the reference engine runs its realisations one
-    after another, with the same rows and records."""
+    stream of the scenario outside a sweep (see :func:`tmem.grid.stream_seed`). The
+    batched engine integrates a batch at once; the reference engine runs its
+    realisations one after another, with the same rows and records."""
 
-    def __init__(self, cfg: DictConfig, batch_size: int | None = None, seed: int | None = None):
-        self.cfg = cfg
-        self.seed = stream_seed(cfg.seed, {}, cfg.crn) if seed is None else int(seed)
-        self.model, self.plan = build(cfg)
-        self.batch_size = int(batch_size or cfg.solver.batch_size)
-        self.record = [int(r) for r in cfg.record]
+    def __init__(self, scenario: Scenario, batch_size: int | None = None, seed: int | None = None):
+        self.scenario = scenario
+        self.seed = scenario.stream({}) if seed is None else int(seed)
+        self.batch_size = int(batch_size or scenario.solver.batch_size)
+        self.record = list(scenario.record)
         self.engine = None
-        # Validate the irregularity (files, band, spacing) before any work starts.
-        run_profiles(cfg, self.model, self.plan, self.seed, [0])
 
     def run(self, realisations):
         """Integrate up to ``batch_size`` realisations: a :class:`BatchOutput`."""
         realisations = [int(r) for r in realisations]
-        profs = run_profiles(self.cfg, self.model, self.plan, self.seed, realisations)
-        with newton_keys(self.cfg):
-            if self.cfg.engine == "reference":
+        profs = self.scenario.profiles(self.seed, realisations)
+        with newton_keys(self.scenario.solver):
+            if self.scenario.engine == "reference":
                 return self._run_reference(realisations, profs)
             if self.engine is None:
-                self.engine = batched_engine(
-                    self.cfg, self.model, self.plan, self.batch_size, self.record, profs[0]
-                )
+                self.engine = batched_engine(self.scenario, self.batch_size, self.record, profs[0])
             return self.engine.run(realisations, profs)
 
     def run_all(self, realisations):
@@ -127,13 +129,9 @@ class BatchRunner:
 
     def _run_reference(self, realisations, profs):
         from tmem.solve.batched import BatchOutput
-        from tmem.solve.reference import ReferenceEngine
 
         if self.engine is None:
-            s = self.cfg.solver
-            self.engine = ReferenceEngine(
-                self.model, self.plan, float(s.newton_tol), int(s.newton_max_iter)
-            )
+            self.engine = reference_engine(self.scenario)
         results = {r: self.engine.run(p) for r, p in zip(realisations, profs)}
         return BatchOutput(
             [res.metrics for res in results.values()],
@@ -142,13 +140,13 @@ class BatchRunner:
 
     def columns(self, point: dict) -> list[str]:
         """The columns of a stored row: grid coordinates, identifiers, metrics."""
-        return [*point, *ID_COLUMNS, *metric_names(self.model.n_wheels)]
+        return [*point, *ID_COLUMNS, *metric_names(self.scenario.model.n_wheels)]
 
 
-def check_capacity(cfg: DictConfig, run_dir, n_columns: int) -> None:
+def check_capacity(scenario: Scenario, run_dir, n_columns: int) -> None:
     """Refuse a study whose rows cannot be summarised in this machine's memory, or
     stored on the disk of ``run_dir``."""
-    n = int(cfg.n_realisations)
+    n = scenario.n_realisations
     memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     need = n * n_columns * SUMMARY_BYTES_PER_VALUE
     if need > memory / 2:
@@ -159,11 +157,9 @@ def check_capacity(cfg: DictConfig, run_dir, n_columns: int) -> None:
             f"summarising {n} realisations needs about {need / 2**30:.0f} GiB, more than "
             f"half of this machine's {memory / 2**30:.0f} GiB of memory: at most {most} here",
         )
-    plan = BatchPlan(n, int(cfg.solver.batch_size))
+    plan = BatchPlan(n, scenario.solver.batch_size)
     disk_need = plan.n_batches * BATCH_FILE_BYTES + n * ROW_DISK_BYTES
-    existing = Path(run_dir).absolute()
-    while not existing.exists():
-        existing = existing.parent
+    existing = existing_ancestor(run_dir)
     free = shutil.disk_usage(existing).free
     if disk_need > free:
         raise ConfigError(
@@ -174,17 +170,17 @@ def check_capacity(cfg: DictConfig, run_dir, n_columns: int) -> None:
         )
 
 
-def prepare(cfg: DictConfig, run_dir, point: dict | None = None) -> BatchRunner:
-    """Every check a study makes before it writes anything: the config, the
-    irregularity, the size of the study, the run directory. Returns the runner."""
+def prepare(scenario: Scenario, run_dir, point: dict | None = None) -> BatchRunner:
+    """Every check a study makes before it writes anything beyond those of the scenario:
+    the size of the study, the run directory. Returns the runner."""
     point = dict(point or {})
-    runner = BatchRunner(cfg, seed=stream_seed(cfg.seed, point, cfg.crn))
-    check_capacity(cfg, run_dir, len(runner.columns(point)))
-    check_compatible(Path(run_dir), cfg)
+    runner = BatchRunner(scenario, seed=scenario.stream(point))
+    check_capacity(scenario, run_dir, len(runner.columns(point)))
+    check_compatible(Path(run_dir), scenario.config)
     return runner
 
 
-def summary_table(rows: pd.DataFrame, point: dict, cfg: DictConfig) -> pd.DataFrame:
+def summary_table(rows: pd.DataFrame, point: dict, statistics: Statistics) -> pd.DataFrame:
     """One row per statistic of the job's metrics (:func:`tmem.stats.metric_table`)."""
     values = {}
     for name in metric_columns(rows, point):
@@ -193,25 +189,24 @@ def summary_table(rows: pd.DataFrame, point: dict, cfg: DictConfig) -> pd.DataFr
             bad = rows.loc[~np.isfinite(x), "realisation"].tolist()
             raise TmemError(f"metric {name} is not finite for realisations {bad[:5]}")
         values[name] = x
-    s = cfg.statistics
     table = stats.metric_table(
         values,
-        confidence=float(s.confidence),
-        n_boot=int(s.bootstrap),
-        unloading_limits=list(s.unloading_limits),
-        return_periods=list(s.return_periods),
+        confidence=statistics.confidence,
+        n_boot=statistics.bootstrap,
+        unloading_limits=list(statistics.unloading_limits),
+        return_periods=list(statistics.return_periods),
     )
     return pd.DataFrame(table)
 
 
-def run_study(cfg: DictConfig, run_dir, point: dict | None = None, progress: bool = True):
-    """Run (or resume) the study of ``cfg`` at grid ``point`` in ``run_dir``; returns the
-    summary table. The config is validated before anything is written to ``run_dir``, and
-    a run that fails before its first batch is stored leaves ``run_dir`` as it was."""
+def run_study(scenario: Scenario, run_dir, point: dict | None = None, progress: bool = True):
+    """Run (or resume) the study of ``scenario`` at grid ``point`` in ``run_dir``; returns
+    the summary table. Everything is checked before anything is written to ``run_dir``,
+    and a run that fails before its first batch is stored leaves ``run_dir`` as it was."""
     point = dict(point or {})
-    runner = prepare(cfg, run_dir, point)
-    store = Store.create(run_dir, cfg, point)
-    plan = BatchPlan(int(cfg.n_realisations), int(cfg.solver.batch_size))
+    runner = prepare(scenario, run_dir, point)
+    store = Store.create(run_dir, scenario.config, point)
+    plan = BatchPlan(scenario.n_realisations, scenario.solver.batch_size)
     done = store.finished(plan, runner.columns(point), runner.record)
     bar = tqdm(
         total=plan.n,
@@ -239,25 +234,26 @@ def run_study(cfg: DictConfig, run_dir, point: dict | None = None, progress: boo
     except TmemError:
         store.discard()
         raise
-    return write_outputs(run_dir, cfg)
+    return write_outputs(run_dir, scenario.outputs)
 
 
-def write_outputs(run_dir, cfg: DictConfig | None = None) -> pd.DataFrame:
-    """Summary, report and recording of the stored rows of ``run_dir`` (its own config
-    unless ``cfg`` is given); returns the summary. Rebuilds everything but the batches
-    and the stored config."""
+def write_outputs(run_dir, outputs: Outputs | None = None) -> pd.DataFrame:
+    """Summary, report and recording of the stored rows of ``run_dir`` (by its stored
+    config unless ``outputs`` is given); returns the summary. Rebuilds everything but
+    the batches and the stored config."""
     from tmem.report import write_study_report
     from tmem.viz.recording import write_study_recording
 
-    cfg = read_config(run_dir) if cfg is None else cfg
+    outputs = Outputs.stored(run_dir) if outputs is None else outputs
     store = Store.open(run_dir)
     point = store.point
     rows = store.rows()
     if rows.empty:
         raise TmemError(f"{run_dir}: no finished batch to summarise")
-    summary = summary_table(rows, point, cfg)
+    summary = summary_table(rows, point, outputs.statistics)
     store.write_results(rows, summary)
     records = store.recorded()
-    write_study_report(run_dir, rows, summary, point, cfg, records)
-    write_study_recording(run_dir, rows, summary, records, point, cfg.statistics.confidence)
+    write_study_report(run_dir, rows, summary, point, outputs, records)
+    confidence = outputs.statistics.confidence
+    write_study_recording(run_dir, rows, summary, records, point, confidence)
     return summary

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from tmem.errors import TmemError
 from tmem.report import console_table
-from tmem.store import read_config
+from tmem.scenario import Outputs
 from tmem.study import write_outputs
 from tmem.sweep import job_dirs, write_sweep
 
@@ -21,8 +21,9 @@ def summarise(run_dir) -> str:
     if not run_dir.is_dir():
         raise TmemError(f"RUN_DIR={str(run_dir)!r}: not a directory")
     if (run_dir / "config.yaml").exists() and (run_dir / "batches").is_dir():
-        summary = write_outputs(run_dir)
-        table = console_table(summary, read_config(run_dir).statistics.confidence)
+        outputs = Outputs.stored(run_dir)
+        summary = write_outputs(run_dir, outputs)
+        table = console_table(summary, outputs.statistics.confidence)
         return f"{table}\n\nrebuilt {run_dir}/summary.csv and report.md"
     if job_dirs(run_dir):
         table = write_sweep(run_dir, rebuild=True)

@@ -4,3 +4,4 @@ defaults:
   - irregularity_schema
 type: measured
 path: ???                # irregularity.path=/path/to/profile.csv
+dx: 0.125                # m, spacing the engines resample it at

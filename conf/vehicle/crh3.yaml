@@ -2,6 +2,7 @@
 defaults:
   - half_car_schema
 
+type: half_car
 mv: 20000.0    # car body mass (kg)
 Jv: 2.735e5    # car body pitch inertia (kg m^2)
 mb: 1600.0     # bogie mass (kg)

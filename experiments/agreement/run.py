@@ -20,8 +20,8 @@ import numpy as np
 import pandas as pd
 
 import tmem
-from tmem.config import build, irregularity_profile
 from tmem.irregularity import Profile
+from tmem.scenario import Scenario
 from tmem.solve.batched import BatchedEngine
 from tmem.solve.reference import ReferenceEngine
 
@@ -35,8 +35,9 @@ def relative(a: dict, b: dict) -> dict:
 def main(travel: float, realisation: int) -> pd.DataFrame:
     cfg = tmem.load_config([f"simulation.travel={travel}", "simulation.lead_in=1",
                             "simulation.ramp=0.5"])  # fmt: skip
-    model, plan = build(cfg)
-    profile = irregularity_profile(cfg, realisation, plan, model)
+    scenario = Scenario.from_config(cfg)
+    model, plan = scenario.model, scenario.plan
+    profile = scenario.profile(realisation)
     nudged = Profile(profile.x0, profile.dx, profile.z * (1 + 2.0**-52))
     ref = ReferenceEngine(model, plan).run(profile)
     ref_nudged = ReferenceEngine(model, plan).run(nudged)

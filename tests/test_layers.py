@@ -1,0 +1,97 @@
+"""The package's import rules (docs/architecture.md): each module imports only the
+layers below it, and only the config gate and the entry points read a config."""
+
+import ast
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parent.parent / "tmem"
+
+#: What each module (or package, by prefix) may import from tmem, lowest layer first.
+ALLOWED = {
+    "tmem.errors": set(),
+    "tmem.stats": set(),
+    "tmem.metrics": set(),
+    "tmem.grid": set(),
+    "tmem.model": {"tmem.model"},
+    "tmem.irregularity": {"tmem.errors", "tmem.irregularity"},
+    "tmem.result": {"tmem.model"},
+    "tmem.solve": {
+        "tmem.errors",
+        "tmem.model",
+        "tmem.metrics",
+        "tmem.result",
+        "tmem.solve",
+        "tmem.irregularity.synthesis",
+    },  # fmt: skip
+    "tmem.config": {"tmem.errors"},
+    "tmem.store": {"tmem.errors", "tmem.result"},
+    "tmem.scenario": {
+        "tmem.errors",
+        "tmem.grid",
+        "tmem.irregularity",
+        "tmem.model",
+        "tmem.solve.plan",
+        "tmem.config",
+        "tmem.store",
+    },  # fmt: skip
+    "tmem.report": {"tmem.stats", "tmem.metrics", "tmem.scenario", "tmem.store"},
+    "tmem.viz": {"tmem.stats", "tmem.metrics", "tmem.result", "tmem.store"},
+    "tmem.study": {
+        "tmem.stats",
+        "tmem.errors",
+        "tmem.metrics",
+        "tmem.scenario",
+        "tmem.store",
+        "tmem.solve",
+        "tmem.report",
+        "tmem.viz",
+    },  # fmt: skip
+    "tmem.sweep": {"tmem.errors", "tmem.report", "tmem.store", "tmem.study", "tmem.viz"},
+}
+#: Entry points: they may import anything.
+ENTRY = ("tmem", "tmem.experiment", "tmem.summarise")
+#: Modules that may import Hydra or OmegaConf (read a config).
+CONFIG_READERS = {"tmem", "tmem.experiment", "tmem.config", "tmem.scenario", "tmem.grid",
+                  "tmem.sweep"}  # fmt: skip
+
+
+def modules():
+    for path in sorted(PACKAGE.rglob("*.py")):
+        parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+        name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+        yield name, ast.parse(path.read_text())
+
+
+def imports(tree) -> set[str]:
+    """Every module ``tree`` imports, at any depth (``from tmem import stats`` is
+    ``tmem.stats``)."""
+    found = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            found.add(node.module)
+            if node.module == "tmem":
+                found.update(f"tmem.{a.name}" for a in node.names)
+    return found
+
+
+def within(name: str, prefixes) -> bool:
+    return any(name == p or name.startswith(f"{p}.") for p in prefixes)
+
+
+@pytest.mark.parametrize(
+    "name, tree", list(modules()), ids=lambda v: v if isinstance(v, str) else ""
+)
+def test_module_imports_only_lower_layers(name, tree):
+    found = imports(tree)
+    config = {m for m in found if within(m, ("omegaconf", "hydra"))}
+    assert not config or name in CONFIG_READERS, f"{name} reads a config: {sorted(config)}"
+    if name in ENTRY:
+        return
+    rule = max((k for k in ALLOWED if within(name, [k])), key=len)
+    own = {m for m in found if m.startswith("tmem.")} - {"tmem"}
+    bad = {m for m in own if not within(m, ALLOWED[rule])}
+    assert not bad, f"{name} imports {sorted(bad)}; {rule} may import {sorted(ALLOWED[rule])}"

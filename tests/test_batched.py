@@ -61,6 +61,8 @@ AGREEMENT = {
     "crh3-lift-off": (["irregularity=chinese"], (3e-3, 1.0)),
     # Both engines take the start position from the track (pad phase and profile).
     "crh3-x-start": (["irregularity=chinese", "simulation.x_start=3.7"], None),
+    # Elements of many lengths, pads in coarse elements anywhere along them.
+    "crh3-graded": (["irregularity=chinese", "track.mesh.grading=graded"], None),
     "moving-load": (["vehicle=moving_load", "vehicle.positions=[0,2.5]",
                      "vehicle.forces=[70e3,60e3]"], None),
 }  # fmt: skip

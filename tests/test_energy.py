@@ -1,17 +1,18 @@
 """Average-acceleration Newmark conserves the energy of an undamped linear system."""
 
 import numpy as np
+import pytest
 
 import tmem
 from tmem.model import Model
 from tmem.model.contact import LinearContact
-from tmem.model.track import Support, Track, build_mesh
+from tmem.model.track import Support, Track, build_mesh, graded_mesh
 from tmem.scenario import track_params, vehicle
 from tmem.solve.plan import Plan
 from tmem.solve.reference import ReferenceEngine
 
 
-def undamped_model_at_rest():
+def undamped_model_at_rest(graded: bool):
     cfg = tmem.load_config(
         [
             "track.pad.c=0",
@@ -27,7 +28,8 @@ def undamped_model_at_rest():
     assert params.pad == Support(60e6, 0.0)
     veh, contact = vehicle(cfg)
     assert isinstance(contact, LinearContact)
-    nodes = build_mesh(veh.wheel_positions, 30.0, 0.125)
+    r = veh.wheel_positions
+    nodes = graded_mesh(r, 30.0, 0.125, 1.0, 1.3, 0.625) if graded else build_mesh(r, 30.0, 0.125)
     track = Track(params, nodes, speed=0.0)
     return Model(track, vehicle=veh, contact=contact)
 
@@ -42,8 +44,9 @@ def energy(model, K, Z, Vel):
     )
 
 
-def test_free_vibration_conserves_energy():
-    model = undamped_model_at_rest()
+@pytest.mark.parametrize("graded", [False, True], ids=["uniform", "graded"])
+def test_free_vibration_conserves_energy(graded):
+    model = undamped_model_at_rest(graded)
     plan = Plan.build(0.0, 0.625, 1e-4, 0.0, 1e4 * 1e-4, 0.0)
     assert plan.n_steps == 10_000
     engine = ReferenceEngine(model, plan)

@@ -80,9 +80,19 @@ def test_residues_reproduce_fryba_closed_form():
     )
 
 
+#: The uniform mesh, and a graded one: fine (0.0625 m) within 1 m of the load, then
+#: coarser by 1.3 per element up to the pad spacing.
+MESHES = {
+    "uniform": ["track.mesh.grading=uniform"],
+    "graded": ["track.mesh.grading=graded", "track.mesh.fine_zone=1", "track.mesh.growth=1.3",
+               "track.mesh.coarse_length=0.625"],
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("mesh", list(MESHES))
 @pytest.mark.parametrize("speed_kmh", [1.0, 500.0, 2000.0])
-def test_undamped_moving_load_matches_fryba(speed_kmh):
-    cfg = tmem.load_config(winkler_overrides(speed_kmh))
+def test_undamped_moving_load_matches_fryba(speed_kmh, mesh):
+    cfg = tmem.load_config(winkler_overrides(speed_kmh) + MESHES[mesh])
     EI, rhoA, k, _ = rail_properties(cfg)
     _, _, r, y = mem_steady_state(cfg)
     exact = fryba_undamped(r, speed_kmh / 3.6, EI, rhoA, k)
@@ -98,9 +108,10 @@ def test_undamped_moving_load_matches_fryba(speed_kmh):
 
 # CRTS II pad damping, and a heavily damped case (damping ratio ~2: the deflection lags
 # the load). Much heavier damping leaves a tail longer than the 30 m domain.
+@pytest.mark.parametrize("mesh", list(MESHES))
 @pytest.mark.parametrize("speed_kmh, c_pad", [(200.0, 50e3), (1500.0, 2e5)])
-def test_damped_moving_load_matches_residues(speed_kmh, c_pad):
-    cfg = tmem.load_config(winkler_overrides(speed_kmh, c_pad))
+def test_damped_moving_load_matches_residues(speed_kmh, c_pad, mesh):
+    cfg = tmem.load_config(winkler_overrides(speed_kmh, c_pad) + MESHES[mesh])
     EI, rhoA, k, c = rail_properties(cfg)
     _, _, r, y = mem_steady_state(cfg)
     exact = residue_solution(r, speed_kmh / 3.6, EI, rhoA, k, c)

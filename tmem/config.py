@@ -46,8 +46,15 @@ class PadConfig(SupportConfig):
 
 @dataclass
 class MeshConfig:
+    """The moving mesh; ``fine_zone``, ``growth`` and ``coarse_length`` shape a graded
+    mesh only."""
+
+    grading: str = MISSING
     element_length: float = MISSING
     length: float = MISSING
+    fine_zone: float = MISSING
+    growth: float = MISSING
+    coarse_length: float = MISSING
 
 
 @dataclass
@@ -115,6 +122,7 @@ class IrregularityConfig:
 @dataclass
 class SolverConfig:
     dt_max: float = MISSING
+    steps_per_pad: int = MISSING
     newton_tol: float = MISSING
     newton_max_iter: int = MISSING
     batch_size: int = MISSING

@@ -38,7 +38,7 @@ from tmem.model import Model
 from tmem.model.beam import Section
 from tmem.model.contact import TREADS, HertzContact, LinearContact
 from tmem.model.dispersion import critical_speed
-from tmem.model.track import Support, Track, TrackParams, build_mesh
+from tmem.model.track import Support, Track, TrackParams, build_mesh, graded_mesh
 from tmem.model.vehicle import HalfCarParams, MovingLoads, half_car
 from tmem.solve.plan import Plan
 
@@ -48,6 +48,7 @@ Precision = Literal["f64", "f32"]
 Pads = Literal["discrete", "continuous"]
 Beam = Literal["timoshenko", "euler_bernoulli"]
 Boundary = Literal["fixed", "free"]
+Grading = Literal["uniform", "graded"]
 ContactLaw = Literal["hertz", "linear"]
 VehicleType = Literal["half_car", "moving_load"]
 IrregularityType = Literal[
@@ -71,11 +72,13 @@ MAX_SEED = 2**63 - 1
 
 @dataclass(frozen=True)
 class Solver:
-    """``solver.*``: time step bound (s), Newton tolerance (-) and iterations, and how
-    the batched engine runs (realisations per batch and per vector block, CPU threads,
-    0 = all; device; precision of state and matrices)."""
+    """``solver.*``: longest time step (s) and fewest steps per pad period, Newton
+    tolerance (-) and iterations, and how the batched engine runs (realisations per
+    batch and per vector block, CPU threads, 0 = all; device; precision of state and
+    matrices)."""
 
     dt_max: float
+    steps_per_pad: int
     newton_tol: float
     newton_max_iter: int
     batch_size: int
@@ -355,15 +358,9 @@ def build(cfg) -> tuple[Model, Plan]:
             f"the domain is shorter than the vehicle (wheels span {span:g} m about r = 0): "
             f"must be >= {needed:g} m",
         )
-    le = positive(cfg, "track.mesh.element_length", "m")
-    if le > params.pad_spacing:
-        raise ConfigError(
-            "track.mesh.element_length",
-            le,
-            f"must be <= track.pad.spacing = {params.pad_spacing} m",
-        )
+    nodes = mesh(cfg, positions, length, params.pad_spacing)
     x_start = finite(cfg, "simulation.x_start", "m")
-    track = Track(params, build_mesh(positions, length, le), V, x_start)
+    track = Track(params, nodes, V, x_start)
     model = (
         Model(track, vehicle=body, contact=contact)
         if contact is not None
@@ -377,7 +374,12 @@ def build(cfg) -> tuple[Model, Plan]:
         positive(cfg, "simulation.travel", "m"),
         positive(cfg, "simulation.ramp", "m", allow_zero=True),
         params.discrete_pads,
+        count(cfg, "solver.steps_per_pad", 1),
     )
+    if cfg.solver.steps_per_pad > MAX_PHASES:
+        raise ConfigError(
+            "solver.steps_per_pad", cfg.solver.steps_per_pad, f"must be in 1..{MAX_PHASES}"
+        )
     if plan.n_phases > MAX_PHASES:
         period = params.pad_spacing / V
         raise ConfigError(
@@ -387,6 +389,30 @@ def build(cfg) -> tuple[Model, Plan]:
             f"{MAX_PHASES} the plan can hold: must be >= {period / MAX_PHASES:.3g} s",
         )
     return model, plan
+
+
+def mesh(cfg, anchors, length: float, pad_spacing: float) -> np.ndarray:
+    """Node coordinates (m) of ``track.mesh`` with a node at every anchor (wheel or load)."""
+    le = positive(cfg, "track.mesh.element_length", "m")
+    if le > pad_spacing:
+        raise ConfigError(
+            "track.mesh.element_length", le, f"must be <= track.pad.spacing = {pad_spacing} m"
+        )
+    if choice(cfg, "track.mesh.grading", get_args(Grading)) == "uniform":
+        return build_mesh(anchors, length, le)
+    zone = positive(cfg, "track.mesh.fine_zone", "m", allow_zero=True)
+    growth = _get(cfg, "track.mesh.growth")
+    if not 1.0 < growth <= 2.0:
+        raise ConfigError("track.mesh.growth", growth, "must be in (1, 2]")
+    coarse = _get(cfg, "track.mesh.coarse_length")
+    if not le <= coarse <= pad_spacing:
+        raise ConfigError(
+            "track.mesh.coarse_length",
+            coarse,
+            f"must be in [track.mesh.element_length, track.pad.spacing] = [{le:g}, "
+            f"{pad_spacing:g}] m (an element holds at most one pad)",
+        )
+    return graded_mesh(anchors, length, le, zone, growth, float(coarse))
 
 
 def check_ramp(plan: Plan) -> None:
@@ -423,6 +449,7 @@ def solver(cfg, plan: Plan) -> Solver:
     """``solver.*`` (``dt_max`` was checked with the plan)."""
     return Solver(
         dt_max=float(cfg.solver.dt_max),
+        steps_per_pad=int(cfg.solver.steps_per_pad),
         newton_tol=positive(cfg, "solver.newton_tol", "-"),
         newton_max_iter=count(cfg, "solver.newton_max_iter", 1),
         batch_size=count(cfg, "solver.batch_size", 1),

@@ -1,7 +1,8 @@
 defaults:
   - solver_schema
 
-dt_max: 2.0e-4        # s; dt = (pad spacing / V) / ceil(...), see experiments/convergence
+dt_max: 2.0e-4        # s, longest step; dt = T_p / max(ceil(T_p / dt_max), steps_per_pad)
+steps_per_pad: 57     # fewest steps per pad period T_p = Ls / V (57 at 200 km/h by dt_max)
 newton_tol: 1.0e-8    # max |dF| / max(max |F|, 1 N)
 newton_max_iter: 50
 # batched engine (engine=batched)

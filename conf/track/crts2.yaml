@@ -42,5 +42,9 @@ base:                     # half of the 2.95 / 3.25 m trapezoid, 0.30 m high
   height: 0.30
 
 mesh:                     # defaults from experiments/convergence
-  element_length: 0.0625  # m (pad spacing / 10)
+  grading: graded         # graded (fine only near the wheels) | uniform
+  element_length: 0.0625  # m (pad spacing / 10); graded: within fine_zone of a wheel
   length: 60.0            # m, domain centred on the car body
+  fine_zone: 2.0          # m, graded: element_length up to this distance from a wheel
+  growth: 1.2             # graded: ratio of neighbouring elements beyond it, in (1, 2]
+  coarse_length: 0.625    # m, graded: longest element, <= track.pad.spacing

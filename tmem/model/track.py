@@ -75,6 +75,42 @@ def build_mesh(anchors, length: float, element_length: float) -> np.ndarray:
     return np.concatenate(nodes)
 
 
+def graded_mesh(
+    anchors, length: float, element_length: float, fine_zone: float, growth: float,
+    coarse_length: float,
+) -> np.ndarray:  # fmt: skip
+    """Node coordinates ``r`` (m) on ``[-length/2, length/2]``, a node at every anchor,
+    fine only near the anchors (the wheels or loads).
+
+    The target element length at distance ``d`` (m) from the nearest anchor is
+    ``h(d) = min(coarse_length, element_length + (growth - 1) max(d - fine_zone, 0))``:
+    ``element_length`` within ``fine_zone`` of an anchor, then growing geometrically by
+    ``growth`` per element (``h`` grows by ``growth - 1`` per metre), up to
+    ``coarse_length``. Each interval between consecutive anchors (and the domain ends)
+    gets the fewest elements with ``int dr / h <= 1`` each, placed at equal increments
+    of that integral, so no element is longer than its target (to the quadrature of
+    the integral, on a grid of ``element_length / 8``).
+    """
+    half = length / 2.0
+    anchors = np.unique(np.asarray(anchors, dtype=float))
+    points = np.unique(np.concatenate([[-half, half], anchors]))
+
+    def target(r):
+        d = np.min(np.abs(r[:, None] - anchors[None, :]), axis=1)
+        grown = element_length + (growth - 1.0) * np.maximum(d - fine_zone, 0.0)
+        return np.minimum(coarse_length, grown)
+
+    nodes = [points[:1]]
+    for a, b in zip(points[:-1], points[1:]):
+        r = np.linspace(a, b, 8 * int(np.ceil((b - a) / element_length)) + 1)
+        w = 1.0 / target(r)
+        cum = np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(r))])
+        n = int(np.ceil(cum[-1] - 1e-9))
+        inner = np.interp(np.arange(1, n) * cum[-1] / n, cum, r)
+        nodes.append(np.concatenate([inner, [b]]))
+    return np.concatenate(nodes)
+
+
 def _layer_slice(layer: int) -> list[int]:
     """Element-local indices (0..11) of one layer's ``[y_i, phi_i, y_j, phi_j]``."""
     return [2 * layer, 2 * layer + 1, 6 + 2 * layer, 6 + 2 * layer + 1]

@@ -1,7 +1,9 @@
 """Time-stepping plan: time step from pad periodicity, phases, ramp, measurement window.
 
 SPEC 2.1/5: with pads at spacing ``Ls`` the track matrices repeat every ``T_p = Ls / V``;
-``dt = T_p / m`` with ``m = ceil(T_p / dt_max)`` leaves ``m`` distinct phases. Step ``n``
+``dt = T_p / m`` with ``m = max(ceil(T_p / dt_max), steps_per_pad)`` leaves ``m`` distinct
+phases: at least ``steps_per_pad`` steps per pad period at every speed (the same error in
+the pad-passing response), and no step longer than ``dt_max``. Step ``n``
 is at ``t_n = n dt``; the Newmark equation of the step ``n -> n+1`` uses phase
 ``(n + 1) mod m``.
 """
@@ -44,6 +46,7 @@ class Plan:
         travel: float,
         ramp: float,
         discrete_pads: bool = True,
+        steps_per_pad: int = 1,
     ) -> Plan:
         """Plan for a run of ``lead_in + travel`` metres at ``speed`` m/s.
 
@@ -52,7 +55,7 @@ class Plan:
         """
         if speed > 0.0:
             period = pad_spacing / speed
-            m = int(np.ceil(period / dt_max * (1 - 1e-12)))
+            m = max(int(np.ceil(period / dt_max * (1 - 1e-12))), int(steps_per_pad))
             dt = period / m
             n_steps = int(np.ceil((lead_in + travel) / (speed * dt) * (1 - 1e-12)))
         else:

@@ -1,9 +1,10 @@
 """Throughput of the engines on the reference scenario, against the machine's floor.
 
 Reference scenario: CRH3 on CRTS II at 200 km/h, Chinese mean spectrum, 20 m lead-in +
-150 m, default mesh and time step. Per-step costs are measured on a window of steps of
-that scenario (every step costs the same) and scaled to the full run; the headline
-configuration also runs the full scenario once.
+150 m, default time step, on three meshes: the graded default, the uniform mesh and the
+graded mesh on 120 m. Per-step costs are measured on a window of steps of that scenario
+(every step costs the same) and scaled to the full run; the headline configuration also
+runs the full scenario once.
 
     python benchmarks/throughput.py            # prints and writes results/throughput.json
     python benchmarks/throughput.py --quick    # fewer configurations, shorter windows
@@ -43,10 +44,19 @@ class FloorEngine(BatchedEngine):
             self.track_solve(b, q)
 
 
-def scenario(steps: int | None):
+#: The meshes timed: today's default (graded), the uniform mesh it replaced, and the
+#: graded mesh on a domain twice as long.
+MESHES = {
+    "graded": [],
+    "uniform": ["track.mesh.grading=uniform"],
+    "graded 120 m": ["track.mesh.length=120"],
+}
+
+
+def scenario(steps: int | None, overrides=()):
     """The scenario, its model and full plan, and a window plan of ``steps`` steps (None:
     full)."""
-    sc = Scenario.from_config(tmem.load_config(["irregularity=chinese"]))
+    sc = Scenario.from_config(tmem.load_config(["irregularity=chinese", *overrides]))
     model, plan = sc.model, sc.plan
     window = plan if steps is None else Plan(**{**plan.__dict__, "n_steps": steps, "lead_in": 0.0})
     return sc, model, plan, window
@@ -133,52 +143,59 @@ def time_reference(model, plan, sc, steps):
     }
 
 
+def time_mesh(name: str, overrides, quick: bool) -> list[dict]:
+    """The reference engine (timed first and last, the faster kept: the ratios are then
+    the least favourable to the batched engine) and the batched configurations."""
+    sc, model, plan, window = scenario(400 if quick else 1500, overrides)
+    ref_steps = 300 if quick else 600
+    info = {"mesh": name, "dofs_track": model.n_track, "dofs_total": model.n_dof,
+            "elements": model.track.n_elements}  # fmt: skip
+    print(json.dumps(info))
+    first = time_reference(model, plan, sc, ref_steps)
+    configs = [(64, 2, "f64", 16), (64, 2, "f32", 16)]
+    if not quick:
+        configs += [(64, 2, "f64", 32), (128, 2, "f32", 32)]
+    rows = []
+    for batch, threads, precision, lanes in configs:
+        rows.append(time_batched(model, plan, window, sc, batch, threads, precision, lanes))
+        print({k: rows[-1][k] for k in ("threads", "batch_size", "lanes", "precision",
+                                        "realisations_per_hour", "ratio_to_floor")})  # fmt: skip
+    if not quick and name == "graded":
+        rows.append(time_batched(model, plan, window, sc, 64, 2, "f64", 16, full=True))
+        print("full run", rows[-1]["realisations_per_hour"])
+    again = time_reference(model, plan, sc, ref_steps)
+    ref = min(first, again, key=lambda r: r["seconds_per_realisation"])
+    ref["seconds_per_step_runs"] = [first["seconds_per_step"], again["seconds_per_step"]]
+    print(ref)
+    for row in rows:
+        core, wall = "core_seconds_per_realisation", "seconds_per_realisation"
+        row["speedup_vs_reference_per_core"] = ref[core] / row[core]
+        row["speedup_vs_reference"] = ref[wall] / row[wall]
+    return [{**info, **row} for row in (ref, *rows)]
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--out", default=str(HERE / "results" / "throughput.json"))
     args = parser.parse_args()
-    window_steps = 400 if args.quick else 1500
-    sc, model, plan, window = scenario(window_steps)
+    _, _, plan, _ = scenario(None)
     info = {
         "scenario": "CRH3, CRTS II, 200 km/h, Chinese mean, 20 m + 150 m",
         "n_steps": plan.n_steps,
         "dt_s": plan.dt,
         "phases": plan.n_phases,
-        "dofs_track": model.n_track,
-        "dofs_total": model.n_dof,
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
         "cpu": _cpu_name(),
     }
     print(json.dumps(info, indent=1))
-    rows = [time_reference(model, plan, sc, 300 if args.quick else 600)]
-    print(rows[-1])
-    configs = [(64, 2, "f64", 16), (16, 2, "f64", 16), (64, 1, "f64", 16), (64, 2, "f32", 16)]
-    if not args.quick:
-        configs += [(64, 2, "f64", 32), (128, 2, "f32", 32)]
-    for batch, threads, precision, lanes in configs:
-        rows.append(time_batched(model, plan, window, sc, batch, threads, precision, lanes))
-        print({k: rows[-1][k] for k in ("threads", "batch_size", "lanes", "precision",
-                                        "realisations_per_hour", "ratio_to_floor")})  # fmt: skip
-    if not args.quick:
-        rows.append(time_batched(model, plan, window, sc, 64, 2, "f64", 16, full=True))
-        print("full run", rows[-1]["realisations_per_hour"])
-    # The machine is shared: time the reference again at the end and keep its faster run
-    # (the ratios below are then the least favourable to the batched engine).
-    first = rows[0]
-    again = time_reference(model, plan, sc, 300 if args.quick else 600)
-    best = min(first, again, key=lambda r: r["seconds_per_realisation"])
-    rows[0] = {
-        **best,
-        "seconds_per_step_runs": [first["seconds_per_step"], again["seconds_per_step"]],
-    }
-    print(rows[0])
-    ref = rows[0]["core_seconds_per_realisation"]
-    for row in rows[1:]:
-        row["speedup_vs_reference_per_core"] = ref / row["core_seconds_per_realisation"]
-        row["speedup_vs_reference"] = (
-            rows[0]["seconds_per_realisation"] / row["seconds_per_realisation"]
-        )
+    rows = [row for name, ov in MESHES.items() for row in time_mesh(name, ov, args.quick)]
+    baseline = {r["precision"] + str(r["lanes"]) + str(r["batch_size"]): r for r in rows
+                if r["mesh"] == "uniform" and r["engine"] == "batched"}  # fmt: skip
+    for row in rows:
+        base = baseline.get(f"{row.get('precision')}{row.get('lanes')}{row.get('batch_size')}")
+        if row["engine"] == "batched" and base is not None and not row["full_run"]:
+            row["vs_uniform"] = row["realisations_per_hour"] / base["realisations_per_hour"]
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps({"info": info, "runs": rows}, indent=1))
     print(f"wrote {args.out}")

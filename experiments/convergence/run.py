@@ -48,19 +48,20 @@ def smooth_profile(x):
     return sum(a * np.sin(2 * np.pi * x / lam + ph) for lam, a, ph in WAVES)
 
 
-def pad_harmonic(res) -> float:
+def pad_harmonic(res, speed_kmh: float = 200.0) -> float:
     """Amplitude (N) of the first pad-passing harmonic of wheel 1's contact force."""
     f = res.contact_force[:, 0]
-    V = 200 / 3.6
-    phase = 2 * np.pi * V * res.t / LS
+    phase = 2 * np.pi * speed_kmh / 3.6 * res.t / LS
     return float(2 * np.abs(np.mean((f - f.mean()) * np.exp(-1j * phase))))
 
 
 def run_case(args):
     study, key, value, irregular = args
-    cfg = tmem.load_config(
-        ["engine=reference", "irregularity=none", "simulation.travel=30", f"{key}={value}"]
-    )
+    # The uniform mesh and dt_max alone, as when this study chose them (grading.py
+    # studies the graded mesh and the steps per pad period).
+    cfg = tmem.load_config(["engine=reference", "irregularity=none", "simulation.travel=30",
+                            "track.mesh.grading=uniform", "solver.steps_per_pad=1",
+                            f"{key}={value}"])  # fmt: skip
     t0 = time.perf_counter()
     res = tmem.simulate(cfg, irregularity=smooth_profile if irregular else None)
     row = {k: res.metrics[k] for k in METRICS if k in res.metrics}

@@ -60,6 +60,7 @@ def main(cfg: DictConfig) -> None:
     print(console_table(summary, scenario.statistics.confidence))
     n = scenario.n_realisations
     print(f"\n{n} realisations; results in {run_dir} (report.md, recording.rrd)")
+    print(f"open the recording with: rerun {Path(run_dir) / 'recording.rrd'}")
 
 
 def show_warning(message, category, filename, lineno, file=None, line=None):

@@ -82,3 +82,4 @@ class SweepSummary(Callback):
         sweep_dir = config.hydra.sweep.dir
         table = write_sweep(sweep_dir)
         print(f"tmem: sweep of {len(table)} grid points summarised in {sweep_dir}/sweep.csv")
+        print(f"open the recording with: rerun {Path(sweep_dir) / 'sweep.rrd'}")

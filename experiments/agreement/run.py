@@ -33,8 +33,9 @@ def relative(a: dict, b: dict) -> dict:
 
 
 def main(travel: float, realisation: int) -> pd.DataFrame:
+    # The uniform mesh this study's README was measured on (the default is graded now).
     cfg = tmem.load_config([f"simulation.travel={travel}", "simulation.lead_in=1",
-                            "simulation.ramp=0.5"])  # fmt: skip
+                            "simulation.ramp=0.5", "track.mesh.grading=uniform"])  # fmt: skip
     scenario = Scenario.from_config(cfg)
     model, plan = scenario.model, scenario.plan
     profile = scenario.profile(realisation)

@@ -16,6 +16,7 @@ from tmem.solve.reference import ReferenceEngine
 
 SHORT = ["simulation.lead_in=1", "simulation.travel=2", "simulation.ramp=0.5"]
 LANES = 4  # small blocks compile fast; the arithmetic per lane is the same for any width
+FRAMES = 7  # layer profiles per recorded realisation
 
 
 def engine_for(model, plan, profile, **kw):
@@ -77,15 +78,26 @@ def test_batched_agrees_with_reference(case):
     profile = scenario.profile(0)
     if sine is not None:
         profile = big_sine(profile, *sine)
-    ref = ReferenceEngine(model, plan).run(profile)
-    out = engine_for(model, plan, profile).run([0], [profile])
+    ref = ReferenceEngine(model, plan).run(profile, frames=FRAMES)
+    out = engine_for(model, plan, profile, frames=FRAMES).run([0], [profile])
     got = out.records[0]
+    # 1e-8 (issue); seen ~4e-12: the engines differ only in their linear solvers.
+    series = ["rail_under_wheel", "frames"]
     if model.n_wheels:
-        # 1e-8 (issue); seen ~4e-12: the engines differ only in their linear solvers.
-        scale = np.max(np.abs(ref.contact_force))
-        assert np.max(np.abs(got.contact_force - ref.contact_force)) < 1e-8 * scale
-    scale = np.max(np.abs(ref.rail_under_wheel))
-    assert np.max(np.abs(got.rail_under_wheel - ref.rail_under_wheel)) < 1e-8 * scale
+        series += ["contact_force", "carbody_bounce", "carbody_pitch", "carbody_acceleration"]
+    for name in series:
+        mine, theirs = getattr(got, name), getattr(ref, name)
+        assert mine.shape == theirs.shape and mine.size, name
+        assert np.max(np.abs(mine - theirs)) < 1e-8 * np.max(np.abs(theirs)), name
+    # The frames: FRAMES evenly strided steps of the window, from its first.
+    np.testing.assert_array_equal(got.frame_t, ref.frame_t)
+    k = plan.frame_steps(FRAMES)
+    assert len(k) == FRAMES and got.frame_t[0] == ref.t[0]
+    np.testing.assert_array_equal(got.frame_t, ref.t[k])
+    # The wheels (loads) sit on nodes: the rail profile there is the rail under them.
+    at = np.searchsorted(model.track.nodes, model.wheel_positions)
+    np.testing.assert_array_equal(model.track.nodes[at], model.wheel_positions)
+    np.testing.assert_allclose(ref.frames[:, 0, at], ref.rail_under_wheel[k], rtol=1e-13)
     assert set(out.metrics[0]) == set(ref.metrics)
     for key, value in ref.metrics.items():
         # 1e-9 relative (issue); every metric, the car-body acceleration included (seen

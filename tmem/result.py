@@ -10,6 +10,8 @@ from tmem.model.track import LAYERS
 
 #: The time series of a :class:`Result`, one column per wheel each.
 SERIES = ("contact_force", "rail_under_wheel", "wheel_displacement", "irregularity")
+#: The car body's time series of a :class:`Result` (empty for moving loads).
+CARBODY = ("carbody_bounce", "carbody_pitch", "carbody_acceleration")
 
 
 @dataclass
@@ -22,6 +24,12 @@ class Result:
     load for moving loads, no wheel displacement then); ``irregularity`` (m, ramped ``z``
     under each wheel); ``static_contact_force`` (N) at equilibrium; ``metrics`` (SPEC 7,
     see :mod:`tmem.metrics`).
+
+    ``carbody_bounce`` (m, upward) and ``carbody_pitch`` (rad, front end up) from static
+    equilibrium and ``carbody_acceleration`` (m/s^2, upward) are ``[n_t]`` (``[0]`` for
+    moving loads). ``frame_t`` (s, ``[n_f]``) and ``frames`` (m, upward,
+    ``[n_f, len(LAYERS), n_nodes]``): the deflection of rail, slab and base at ``nodes``
+    (m, moving frame) on the frame steps (:meth:`~tmem.solve.plan.Plan.frame_steps`).
     """
 
     t: np.ndarray
@@ -33,6 +41,11 @@ class Result:
     metrics: dict
     nodes: np.ndarray
     final_deflection: dict = field(repr=False)
+    carbody_bounce: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    carbody_pitch: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    carbody_acceleration: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    frame_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    frames: np.ndarray = field(default_factory=lambda: np.zeros((0, len(LAYERS), 0)), repr=False)
 
     def profile(self, layer: str) -> tuple[np.ndarray, np.ndarray]:
         """``(r, y)`` of ``"rail"``, ``"slab"`` or ``"base"`` at the last step (m)."""

@@ -35,7 +35,8 @@ class Vehicle:
     """Linear vehicle: ``M Z'' + C Z' + K Z = f_gravity + sum_j F_j e_wheel_j``.
 
     ``wheel_positions`` (m, moving frame) and ``wheel_dofs`` (indices into ``Z``) list
-    the wheels in contact order.
+    the wheels in contact order; ``carbody_dof`` and ``carbody_pitch_dof`` index the car
+    body's bounce and pitch.
     """
 
     M: np.ndarray
@@ -45,6 +46,7 @@ class Vehicle:
     wheel_positions: np.ndarray
     wheel_dofs: np.ndarray
     carbody_dof: int = 0
+    carbody_pitch_dof: int = 1
 
     @property
     def n_dof(self) -> int:

@@ -29,7 +29,7 @@ from tmem.irregularity.synthesis import catmull_rom
 from tmem.metrics import metrics_from_reductions
 from tmem.model import Model
 from tmem.model.track import LAYERS
-from tmem.result import SERIES, Result
+from tmem.result import CARBODY, SERIES, Result
 from tmem.solve.assembly import BW, WIDTH, band_matrices, band_matvec, banded_lu, solve_band
 from tmem.solve.equilibrium import static_equilibrium
 from tmem.solve.newton import newton_change
@@ -42,6 +42,7 @@ catmull_rom_ti = ti.func(catmull_rom)
 newton_change_ti = ti.func(newton_change)
 #: Channels of the recorded series (``BatchedEngine.series[slot, step, channel, wheel]``).
 FORCE, RAIL, WHEEL, IRREGULARITY = (SERIES.index(name) for name in SERIES)
+BODY_ACC = CARBODY.index("carbody_acceleration")
 
 
 @dataclass
@@ -77,9 +78,10 @@ class BatchedEngine:
 
     ``lanes``: realisations per vector block (8 suits AVX-512 with f64); ``threads``:
     CPU threads for the block loop; ``record``: realisation indices whose full time series
-    are kept; ``profile_grid = (x0, dx, n)``: the common sample grid of the realisations'
-    irregularity profiles (None: smooth rail). Call :meth:`run` with the realisation
-    indices and their profiles.
+    are kept, with ``frames`` layer profiles over the window (see
+    :meth:`~tmem.solve.plan.Plan.frame_steps`); ``profile_grid = (x0, dx, n)``: the common
+    sample grid of the realisations' irregularity profiles (None: smooth rail). Call
+    :meth:`run` with the realisation indices and their profiles.
     """
 
     def __init__(
@@ -95,6 +97,7 @@ class BatchedEngine:
         newton_tol: float = 1e-8,
         max_iter: int = 50,
         record=(),
+        frames: int = 0,
         profile_grid: tuple[float, float, int] | None = None,
     ):
         init_taichi(arch, precision)
@@ -105,6 +108,7 @@ class BatchedEngine:
         self.batch_size = self.n_blocks * lanes
         self.newton_tol, self.max_iter = newton_tol, max_iter
         self.record = sorted(set(int(r) for r in record))
+        self.frame_steps = plan.frame_steps(frames)
         self.precision = precision
         self.real = ti.f32 if precision == "f32" else ti.f64
         self.profile_grid = tuple(profile_grid) if profile_grid and model.n_wheels else None
@@ -212,6 +216,7 @@ class BatchedEngine:
             self.g_veh, self.z0_veh = field(host["g_veh"]), field(self.Z0[n:])
             self.delta0 = field(host["delta0"])
             self.body = v.carbody_dof
+            self.carbody_dofs = (v.carbody_dof, v.carbody_pitch_dof)
             self.wheel = field(v.wheel_dofs, ti.i32)
             self.r_wheel = field(model.wheel_positions)
             c = model.contact
@@ -227,13 +232,14 @@ class BatchedEngine:
         self.acc_sq = vec.field(shape=nb)
         self.failed = ti.field(ti.i32, shape=nb)
         # Time series of the recorded realisations: [slot, step, channel, wheel].
-        self.n_rec_steps = int(
-            np.count_nonzero(self.plan.recorded(np.arange(1, self.plan.n_steps + 1)))
-        )
+        self.n_rec_steps = len(self.plan.recorded_steps)
         n_rec = max(len(self.record), 1)
         self.rec_block = ti.field(ti.i32, shape=n_rec)
         self.rec_lane = ti.field(ti.i32, shape=n_rec)
         self.series = ti.field(real, shape=(n_rec, self.n_rec_steps, len(SERIES), self.n_points))
+        self.carbody = ti.field(real, shape=(n_rec, self.n_rec_steps, len(CARBODY)))
+        # Layer profiles: the track state Z of the recorded realisations on frame steps.
+        self.frames = ti.field(real, shape=(n_rec, max(len(self.frame_steps), 1), n))
         if self.profile_grid is not None:
             self.prof_x0, self.prof_dx, self.prof_n = self.profile_grid
             self.profile_z = ti.field(real, shape=(self.batch_size, self.prof_n))
@@ -445,6 +451,15 @@ class BatchedEngine:
             self.u_veh[b, k] = zn
 
     @ti.func
+    def carbody_acceleration(self, b):
+        """Car-body acceleration (m/s^2) of block ``b`` from its equation of motion."""
+        body = ti.static(self.body)
+        acc = ti.Vector.zero(self.real, ti.static(self.lanes)) + self.g_veh[body]
+        for m in ti.static(range(self.nu)):
+            acc -= self.c_veh[body, m] * self.v_veh[b, m] + self.k_veh[body, m] * self.u_veh[b, m]
+        return acc / self.m_veh[body, body]
+
+    @ti.func
     def reduce_wheels(self, b):
         """SPEC 7 reductions of a recorded step for block ``b``: force extremes, unloaded
         steps per wheel and with any wheel off, car-body acceleration from its equation
@@ -459,21 +474,26 @@ class BatchedEngine:
             self.unloaded[b, j] += off
             off_any = ti.max(off_any, off)
         self.unloaded_any[b] += off_any
-        body = ti.static(self.body)
-        acc = ti.Vector.zero(self.real, L) + self.g_veh[body]
-        for m in ti.static(range(self.nu)):
-            acc -= self.c_veh[body, m] * self.v_veh[b, m] + self.k_veh[body, m] * self.u_veh[b, m]
-        acc /= self.m_veh[body, body]
+        acc = self.carbody_acceleration(b)
         self.acc_max[b] = ti.max(self.acc_max[b], ti.abs(acc))
         self.acc_sq[b] += acc * acc
 
     @ti.func
-    def record_series(self, b, rec_i, n_slots):
+    def record_series(self, b, rec_i, n_slots, frame_i):
         """Time series of the recorded realisations of block ``b`` at recorded step
-        ``rec_i``: force, rail under the wheel, wheel and irregularity (SERIES)."""
+        ``rec_i``: force, rail under the wheel, wheel and irregularity (SERIES), the car
+        body (CARBODY); the track state as frame ``frame_i`` unless it is negative."""
         for s in range(n_slots):
             if self.rec_block[s] == b:
                 l = self.rec_lane[s]
+                if frame_i >= 0:
+                    for i in range(ti.static(self.n)):
+                        self.frames[s, frame_i, i] = self.u[b, i][l] + self.z0_track[i]
+                if ti.static(self.nw > 0):
+                    acc = self.carbody_acceleration(b)
+                    for k, dof in ti.static(enumerate(self.carbody_dofs)):
+                        self.carbody[s, rec_i, k] = self.u_veh[b, dof][l]
+                    self.carbody[s, rec_i, BODY_ACC] = acc[l]
                 for j in range(self.n_points):
                     r = self.rail[j]
                     self.series[s, rec_i, RAIL, j] = self.u[b, r][l] + self.z0_track[r]
@@ -491,11 +511,13 @@ class BatchedEngine:
         wramp: ti.f64,
         rec: ti.i32,
         rec_i: ti.i32,
+        frame_i: ti.i32,
         n_slots: ti.i32,
         n_blocks: ti.i32,
     ):
         """One Newmark step to phase ``q`` (wheels of ``r = 0`` at ground ``xs``, ramp
-        weight ``wramp``); ``rec``: the step is recorded, as step ``rec_i``."""
+        weight ``wramp``); ``rec``: the step is recorded, as step ``rec_i`` (and as layer
+        frame ``frame_i`` if it is not negative)."""
         L = ti.static(self.lanes)
         nw = ti.static(self.nw)
         ti.loop_config(parallelize=ti.static(self.threads))
@@ -524,7 +546,7 @@ class BatchedEngine:
                 if rec:
                     self.reduce_wheels(b)
             if rec:
-                self.record_series(b, rec_i, n_slots)
+                self.record_series(b, rec_i, n_slots, frame_i)
 
     # -- driver -------------------------------------------------------------------------
     def _reset(self):
@@ -572,6 +594,7 @@ class BatchedEngine:
         steps = np.arange(1, plan.n_steps + 1)
         recorded = plan.recorded(steps)
         x_start = float(self.model.track.x_start)
+        frame_of = {int(i): k for k, i in enumerate(self.frame_steps)}
         rec_i = 0
         for n, rec in zip(steps, recorded):
             t = float(plan.time(n))
@@ -581,6 +604,7 @@ class BatchedEngine:
                 float(plan.ramp_weight(t)),
                 int(rec),
                 rec_i,
+                frame_of.get(rec_i, -1) if rec else -1,
                 len(slots),
                 self.n_blocks,
             )
@@ -621,8 +645,11 @@ class BatchedEngine:
         records = {}
         if slots:
             series = self.series.to_numpy().astype(np.float64)
+            carbody = self.carbody.to_numpy().astype(np.float64)
+            frames = self.frames.to_numpy().astype(np.float64)[:, : len(self.frame_steps)]
             u = self.u.to_numpy()
             track = self.model.track
+            layers = range(len(LAYERS))
             for s, (_, r) in enumerate(slots):
                 pos = realisations.index(r)
                 z_last = self.Z0[: self.n] + u[pos // L, :, pos % L].astype(np.float64)
@@ -638,5 +665,8 @@ class BatchedEngine:
                     metrics=metrics[pos],
                     nodes=track.nodes,
                     final_deflection=final,
+                    **(dict(zip(CARBODY, carbody[s].T)) if nw else {}),
+                    frame_t=self.plan.time(rec_steps[self.frame_steps]),
+                    frames=np.stack([track.layer_deflection(frames[s], i) for i in layers], 1),
                 )
         return BatchOutput(metrics, records)

@@ -94,6 +94,20 @@ class Plan:
         tol = 1e-9 * max(self.lead_in + self.travel, 1.0)
         return (s >= self.lead_in - tol) & (s <= self.lead_in + self.travel + tol)
 
+    @property
+    def recorded_steps(self) -> np.ndarray:
+        """The steps of the measurement window, in order."""
+        steps = np.arange(1, self.n_steps + 1)
+        return steps[self.recorded(steps)]
+
+    def frame_steps(self, frames: int) -> np.ndarray:
+        """Indices into :attr:`recorded_steps` of at most ``frames`` layer-profile frames,
+        one every ``ceil(n_recorded / frames)`` recorded steps from the first (none for 0)."""
+        n = len(self.recorded_steps)
+        if frames <= 0 or n == 0:
+            return np.zeros(0, dtype=int)
+        return np.arange(0, n, -(-n // int(frames)))
+
 
 @dataclass
 class PhaseMatrices:

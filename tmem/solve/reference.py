@@ -24,7 +24,7 @@ from tmem.errors import ConvergenceError
 from tmem.metrics import MetricsAccumulator, carbody_acceleration
 from tmem.model import Model
 from tmem.model.track import LAYERS
-from tmem.result import Result
+from tmem.result import CARBODY, Result
 from tmem.solve.equilibrium import static_equilibrium
 from tmem.solve.newton import newton_change
 from tmem.solve.plan import NEWMARK_BETA, PhaseMatrices, Plan
@@ -102,10 +102,10 @@ class ReferenceEngine:
         Vel_new = a1 * (u_new - u) - Vel
         return u_new, Vel_new, Acc_new, F
 
-    def run(self, irregularity: Profile | None = None) -> Result:
+    def run(self, irregularity: Profile | None = None, frames: int = 0) -> Result:
         """Integrate from static equilibrium; ``irregularity(x)`` gives ``z`` (m) at ground
-        positions ``x = track.x_start + r + V t`` (m). Returns the recorded window and the
-        metrics."""
+        positions ``x = track.x_start + r + V t`` (m). Returns the recorded window with
+        ``frames`` layer profiles (see :meth:`Plan.frame_steps`) and the metrics."""
         model, plan = self.model, self.plan
         track = model.track
         x_start = track.x_start
@@ -116,9 +116,13 @@ class ReferenceEngine:
         r_w = model.wheel_positions
         layer_dofs = [track.layer_dofs(i) for i in range(len(LAYERS))]
         steps = np.arange(1, plan.n_steps + 1)
-        recorded = steps[plan.recorded(steps)]
+        recorded = plan.recorded_steps
         n_rec, nw = len(recorded), len(r_w)
         series = {k: np.zeros((n_rec, nw)) for k in ("F", "rail", "wheel", "z")}
+        carbody = np.zeros((n_rec, len(CARBODY) if model.vehicle else 0))
+        frame_steps = plan.frame_steps(frames)
+        frames = np.zeros((len(frame_steps), len(LAYERS), len(track.nodes)))
+        frame_of = {int(i): k for k, i in enumerate(frame_steps)}
         acc = MetricsAccumulator(model.n_wheels, F_static, plan.dt)
         i_rec = 0
         for n in steps:
@@ -131,12 +135,21 @@ class ReferenceEngine:
             Z = Z0 + u
             if i_rec < n_rec and recorded[i_rec] == n:
                 layer_min = np.array([Z[d].min() for d in layer_dofs])
-                acc.update(layer_min, F, carbody_acceleration(model, Z, Vel))
+                body_acc = carbody_acceleration(model, Z, Vel)
+                acc.update(layer_min, F, body_acc)
                 series["rail"][i_rec] = Z[model.rail_dofs]
                 if model.n_wheels:
                     series["F"][i_rec] = F
                     series["wheel"][i_rec] = Z[model.wheel_dofs]
                     series["z"][i_rec] = z
+                if model.vehicle is not None:
+                    v, uu = model.vehicle, u[model.n_track :]
+                    carbody[i_rec] = uu[v.carbody_dof], uu[v.carbody_pitch_dof], body_acc
+                if i_rec in frame_of:
+                    zt = Z[: model.n_track]
+                    frames[frame_of[i_rec]] = [
+                        track.layer_deflection(zt, i) for i in range(len(LAYERS))
+                    ]
                 i_rec += 1
         Z = Z0 + u
         final = {
@@ -154,4 +167,7 @@ class ReferenceEngine:
             metrics=acc.result(),
             nodes=track.nodes,
             final_deflection=final,
+            **dict(zip(CARBODY, carbody.T)),
+            frame_t=plan.time(recorded[frame_steps]),
+            frames=frames,
         )

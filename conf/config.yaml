@@ -15,6 +15,8 @@ crn: true                 # common random numbers: realisation i has the same pr
 n_realisations: 512       # realisations of the study (its time on 2 cores: README, Quickstart)
 engine: batched           # batched (Taichi, many realisations at once) | reference (scipy oracle)
 record: [0]               # realisations whose full time series are kept
+frames: 400               # layer profiles of each recorded realisation over the window (the
+                          # moving-element view; ~6 MB per 400 frames in recording.rrd), >= 0
 
 simulation:
   lead_in: 20.0           # m travelled before recording starts

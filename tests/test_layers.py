@@ -41,6 +41,7 @@ ALLOWED = {
     "tmem.study": {
         "tmem.stats",
         "tmem.errors",
+        "tmem.irregularity",
         "tmem.metrics",
         "tmem.scenario",
         "tmem.store",
@@ -48,7 +49,14 @@ ALLOWED = {
         "tmem.report",
         "tmem.viz",
     },  # fmt: skip
-    "tmem.sweep": {"tmem.errors", "tmem.report", "tmem.store", "tmem.study", "tmem.viz"},
+    "tmem.sweep": {
+        "tmem.errors",
+        "tmem.report",
+        "tmem.scenario",
+        "tmem.store",
+        "tmem.study",
+        "tmem.viz",
+    },
 }
 #: Entry points: they may import anything.
 ENTRY = ("tmem", "tmem.experiment", "tmem.summarise")

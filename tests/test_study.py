@@ -168,8 +168,8 @@ def test_default_study_command_line(tmp_path):
     record = pd.read_parquet(tmp_path / "records" / "realisation_00000.parquet")
     assert list(record.columns[:3]) == ["t", "contact_force_1", "contact_force_2"]
     entities = rrd_entities(tmp_path / "recording.rrd")
-    for path in ("records/0/contact_force/wheel_1", "metrics/contact_force_max",
-                 "running/contact_force_max/ci_high"):  # fmt: skip
+    for path in ("records/0/contact_force", "metrics/contact_force_max",
+                 "running/contact_force_max", "track/0/layers/rail"):  # fmt: skip
         assert path in entities
 
 
@@ -228,7 +228,7 @@ def test_two_point_sweep_runs_one_study_per_point(tmp_path, launcher):
     )
     assert "track.subgrade.k" in (tmp_path / "report.md").read_text()
     assert (tmp_path / "figures" / "sweep.png").stat().st_size > 0
-    assert "sweep/base_displacement_max/ci_low" in rrd_entities(tmp_path / "sweep.rrd")
+    assert "sweep/base_displacement_max/all" in rrd_entities(tmp_path / "sweep.rrd")
 
 
 def test_summarise_rebuilds_the_sweep_table_from_the_stores(tmp_path):

@@ -167,6 +167,7 @@ class TmemConfig:
     n_realisations: int = MISSING
     engine: str = MISSING
     record: list[int] = MISSING
+    frames: int = MISSING
 
 
 def register() -> None:

@@ -131,7 +131,8 @@ class Scenario:
 
     ``irregularity``: a :class:`~tmem.irregularity.RandomIrregularity`, a
     :class:`~tmem.irregularity.MeasuredIrregularity`, or None (smooth rail). ``record``:
-    the realisations whose full time series are kept. ``config``: the composed config as
+    the realisations whose full time series are kept, with ``frames`` layer profiles
+    each over the window. ``config``: the composed config as
     plain data (what a run directory stores and a resume must match).
     """
 
@@ -145,6 +146,7 @@ class Scenario:
     seed: int
     crn: bool
     record: tuple[int, ...]
+    frames: int
     config: dict
 
     @classmethod
@@ -175,6 +177,7 @@ class Scenario:
             seed=int(seed),
             crn=bool(cfg.crn),
             record=record,
+            frames=count(cfg, "frames", 0),
             config=OmegaConf.to_container(cfg, resolve=True),
         )
         scenario.profiles(scenario.seed, [])  # the irregularity covers the run

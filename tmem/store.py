@@ -7,6 +7,11 @@ Layout of a run directory::
     batches/batch_00000.parquet  one row per realisation: grid point, realisation, seed,
                              metrics
     records/realisation_00000.parquet  time series of each realisation in ``record``
+    records/frames_00000.parquet  its layer profiles: one row per frame and node (t, r,
+                             rail, slab, base; s, m)
+    records/irregularity_00000.parquet  its irregularity samples (x, z; m)
+    records/scene.yaml, pads.parquet, spectrum.parquet  what a recording draws around the
+                             records: speed, wheels, pads at the frame times, the spectrum
     realisations.parquet     all rows, sorted by realisation (after the run)
     summary.parquet, .csv    one row per statistic (after the run)
 
@@ -28,10 +33,12 @@ import pandas as pd
 import yaml
 
 from tmem.errors import TmemError, TmemWarning
-from tmem.result import SERIES
+from tmem.result import CARBODY, LAYERS, SERIES
 
 #: Keys that may differ between a run and its resume (they do not change the rows).
-RESUME_FREE = ("hydra", "statistics")
+RESUME_FREE = ("hydra", "statistics", "frames")
+#: What a recording draws around the records, written once per run under ``records/``.
+SCENE_FILES = ("scene.yaml", "pads.parquet", "spectrum.parquet")
 #: Columns of a row that are not metrics (besides the grid point's keys).
 ID_COLUMNS = ("realisation", "seed")
 
@@ -91,6 +98,9 @@ class Store:
     def record_path(self, realisation: int) -> Path:
         return self.records / f"realisation_{realisation:05d}.parquet"
 
+    def frames_path(self, realisation: int) -> Path:
+        return self.records / f"frames_{realisation:05d}.parquet"
+
     def finished(self, plan, columns: list[str], record) -> set[int]:
         """Indices of the complete batches of ``plan`` (:class:`BatchPlan`): readable,
         with the expected realisations and ``columns``, and the records of the
@@ -139,17 +149,54 @@ class Store:
             return
         for name in ("config.yaml", "point.yaml"):
             (self.dir / name).unlink(missing_ok=True)
+        for name in SCENE_FILES:
+            (self.records / name).unlink(missing_ok=True)
         for folder in (self.batches, self.records):
             if folder.is_dir() and not any(folder.iterdir()):
                 folder.rmdir()
 
-    def write_record(self, realisation: int, result) -> None:
-        """Time series of one recorded realisation (a :class:`~tmem.result.Result`)."""
+    def write_scene(self, scene: dict, pads: pd.DataFrame, spectrum: pd.DataFrame) -> None:
+        """What a recording draws around the records: ``scene`` (plain data, SI), the
+        pads' moving-frame positions at the frame times (columns ``t, r``) and the
+        configured spectrum (columns ``f, S``; empty without one)."""
+        yaml_name, pads_name, spectrum_name = SCENE_FILES
+        for name, frame in ((pads_name, pads), (spectrum_name, spectrum)):
+            atomic_write(self.records / name, lambda p, f=frame: f.to_parquet(p, index=False))
+        atomic_write(self.records / yaml_name, lambda p: Path(p).write_text(_yaml(scene)))
+
+    def scene(self) -> tuple[dict, pd.DataFrame, pd.DataFrame] | None:
+        """``(scene, pads, spectrum)`` as written by :meth:`write_scene`, or None."""
+        yaml_name, pads_name, spectrum_name = (self.records / n for n in SCENE_FILES)
+        if not yaml_name.exists():
+            return None
+        return _load_yaml(yaml_name), _read(pads_name), _read(spectrum_name)
+
+    def write_record(self, realisation: int, result, irregularity=None) -> None:
+        """Time series and layer profiles of one recorded realisation (a
+        :class:`~tmem.result.Result`) and its ``irregularity = (x, z, under)`` (None:
+        smooth rail): the profile's samples ``z`` (m) at ground ``x`` (m) and ``under``
+        (m, ``[n_frames, n_nodes]``), the ramped irregularity under each node on the frame
+        steps (NaN beyond the profile). The record last, so that a record on disk has
+        the rest."""
+        n_f, n_nodes = len(result.frame_t), len(result.nodes)
+        layers = {name: result.frames[:, i].reshape(-1) for i, name in enumerate(LAYERS)}
+        if irregularity is not None:
+            x, z, under = irregularity
+            samples = pd.DataFrame({"x": x, "z": z})
+            atomic_write(self.records / f"irregularity_{realisation:05d}.parquet",
+                         lambda p: samples.to_parquet(p, index=False))  # fmt: skip
+            layers["irregularity"] = np.asarray(under).reshape(-1)
+        profiles = pd.DataFrame(
+            {"t": np.repeat(result.frame_t, n_nodes), "r": np.tile(result.nodes, n_f), **layers}
+        )
+        atomic_write(self.frames_path(realisation), lambda p: profiles.to_parquet(p, index=False))
         columns = {"t": result.t}
         for name in SERIES:
             values = np.asarray(getattr(result, name))
             for j in range(values.shape[1] if values.ndim == 2 else 0):
                 columns[f"{name}_{j + 1}"] = values[:, j]
+        columns.update({name: getattr(result, name) for name in CARBODY
+                        if len(getattr(result, name))})  # fmt: skip
         frame = pd.DataFrame(columns)
         atomic_write(self.record_path(realisation), lambda p: frame.to_parquet(p, index=False))
 
@@ -157,6 +204,12 @@ class Store:
         """The stored time series, by realisation."""
         return {int(f.stem.split("_")[1]): _read(f)
                 for f in sorted(self.records.glob("realisation_*.parquet"))}  # fmt: skip
+
+    def recorded_extra(self, kind: str) -> dict[int, pd.DataFrame]:
+        """The stored ``"frames"`` (layer profiles, columns ``t, r, rail, slab, base``) or
+        ``"irregularity"`` (``x, z``) of each record that has them, by realisation."""
+        return {int(f.stem.split("_")[1]): _read(f)
+                for f in sorted(self.records.glob(f"{kind}_*.parquet"))}  # fmt: skip
 
     def rows(self) -> pd.DataFrame:
         files = sorted(self.batches.glob("batch_*.parquet"))

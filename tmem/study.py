@@ -76,6 +76,7 @@ def batched_engine(scenario: Scenario, n: int, record, profile):
         newton_tol=s.newton_tol,
         max_iter=s.newton_max_iter,
         record=record,
+        frames=scenario.frames,
         profile_grid=None if profile is None else profile.grid,
     )
 
@@ -132,11 +133,30 @@ class BatchRunner:
 
         if self.engine is None:
             self.engine = reference_engine(self.scenario)
-        results = {r: self.engine.run(p) for r, p in zip(realisations, profs)}
+        frames = self.scenario.frames
+        results = {r: self.engine.run(p, frames if r in self.record else 0)
+                   for r, p in zip(realisations, profs)}  # fmt: skip
         return BatchOutput(
             [res.metrics for res in results.values()],
             {r: res for r, res in results.items() if r in self.record},
         )
+
+    def irregularity(self, realisation: int):
+        """``(x, z, under)`` of one realisation (None: smooth rail): its profile's samples
+        ``z`` (m) at ground ``x`` (m), and ``under`` (m, ``[n_frames, n_nodes]``), the
+        ramped irregularity under each node at the frame times (NaN where the profile,
+        which covers the wheels' path, does not reach)."""
+        profile = self.scenario.profiles(self.seed, [realisation])[0]
+        if profile is None or not self.scenario.model.n_wheels:  # moving loads ignore it
+            return None
+        plan, track = self.scenario.plan, self.scenario.model.track
+        t = plan.time(plan.recorded_steps[plan.frame_steps(self.scenario.frames)])
+        x = track.x_start + track.nodes[None, :] + plan.speed * t[:, None]
+        x_last = profile.x0 + profile.dx * (len(profile.z) - 1)
+        inside = (x >= profile.x0) & (x <= x_last)
+        under = np.full(x.shape, np.nan)
+        under[inside] = profile(x[inside])
+        return profile.x, profile.z, plan.ramp_weight(t)[:, None] * under
 
     def columns(self, point: dict) -> list[str]:
         """The columns of a stored row: grid coordinates, identifiers, metrics."""
@@ -180,6 +200,36 @@ def prepare(scenario: Scenario, run_dir, point: dict | None = None) -> BatchRunn
     return runner
 
 
+def scene(scenario: Scenario) -> tuple[dict, pd.DataFrame, pd.DataFrame]:
+    """What a recording draws around the records (:meth:`Store.write_scene`): speed (m/s),
+    start position, lead-in and wheel (or load) positions (m), the pads' moving-frame
+    positions at the frame times, and the configured spectrum over its band."""
+    from tmem.irregularity import RandomIrregularity
+
+    model, plan = scenario.model, scenario.plan
+    track = model.track
+    scene = {
+        "speed": float(plan.speed),
+        "x_start": float(track.x_start),
+        "lead_in": float(plan.lead_in),
+        "wheel_positions": [float(r) for r in model.wheel_positions],
+        "vehicle": "half car" if model.vehicle is not None else "moving loads",
+        "description": list(scenario.outputs.description),
+    }
+    times = plan.time(plan.recorded_steps[plan.frame_steps(scenario.frames)])
+    pads = [(t, r) for t in times for r in track.pad_positions(t)]
+    if not track.params.discrete_pads:
+        pads = []
+    pads = pd.DataFrame(pads, columns=["t", "r"], dtype=float)
+    irr = scenario.irregularity
+    spectrum = pd.DataFrame(columns=["f", "S"], dtype=float)
+    if isinstance(irr, RandomIrregularity) and model.n_wheels:
+        f = np.geomspace(*irr.band, 256)
+        spectrum = pd.DataFrame({"f": f, "S": irr.spectrum.S(f)})
+        scene["spectrum"] = irr.spectrum.name
+    return scene, pads, spectrum
+
+
 def summary_table(rows: pd.DataFrame, point: dict, statistics: Statistics) -> pd.DataFrame:
     """One row per statistic of the job's metrics (:func:`tmem.stats.metric_table`)."""
     values = {}
@@ -208,6 +258,8 @@ def run_study(scenario: Scenario, run_dir, point: dict | None = None, progress: 
     store = Store.create(run_dir, scenario.config, point)
     plan = BatchPlan(scenario.n_realisations, scenario.solver.batch_size)
     done = store.finished(plan, runner.columns(point), runner.record)
+    if runner.record:
+        store.write_scene(*scene(scenario))
     bar = tqdm(
         total=plan.n,
         initial=plan.count(done),
@@ -223,7 +275,7 @@ def run_study(scenario: Scenario, run_dir, point: dict | None = None, progress: 
                 realisations = plan.batch(k)
                 out = runner.run(realisations)
                 for r, result in out.records.items():
-                    store.write_record(r, result)
+                    store.write_record(r, result, runner.irregularity(r))
                 rows = pd.DataFrame(out.metrics)
                 rows.insert(0, "seed", runner.seed)
                 rows.insert(0, "realisation", realisations)
@@ -255,5 +307,5 @@ def write_outputs(run_dir, outputs: Outputs | None = None) -> pd.DataFrame:
     records = store.recorded()
     write_study_report(run_dir, rows, summary, point, outputs, records)
     confidence = outputs.statistics.confidence
-    write_study_recording(run_dir, rows, summary, records, point, confidence)
+    write_study_recording(run_dir, rows, summary, point, confidence)
     return summary

@@ -21,8 +21,9 @@ from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
 from tmem.errors import TmemError
-from tmem.report import write_sweep_report
-from tmem.store import atomic_write, read_point
+from tmem.report import varying, write_sweep_report
+from tmem.scenario import Outputs
+from tmem.store import Store, atomic_write, read_point
 from tmem.viz.recording import write_sweep_recording
 
 
@@ -71,7 +72,10 @@ def write_sweep(sweep_dir, rebuild: bool = False) -> pd.DataFrame:
                         ("sweep.csv", lambda p: table.to_csv(p, index=False))):  # fmt: skip
         atomic_write(sweep_dir / name, write)
     write_sweep_report(sweep_dir, table, params)
-    write_sweep_recording(sweep_dir, table, params)
+    jobs = job_dirs(sweep_dir)
+    rows = {job.name: Store.open(job).rows() for job in jobs}
+    confidence = Outputs.stored(jobs[0]).statistics.confidence
+    write_sweep_recording(sweep_dir, table, params, varying(table, params), rows, confidence)
     return table
 
 

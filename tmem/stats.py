@@ -60,6 +60,13 @@ def bootstrap_ci(x, statistic=np.mean, confidence=0.95, n_boot=4000, seed=0):
     return float(np.quantile(boot, alpha)), float(np.quantile(boot, 1 - alpha))
 
 
+def reduction_rate(max_force, min_force) -> np.ndarray:
+    """Thesis Eq. 7.1 over the last axis: ``(P1 - P2) / (P1 + P2)``, ``P1`` and ``P2`` the
+    means of the realisations' maximum and minimum contact forces (Eqs. 7.2, 7.3)."""
+    p1, p2 = np.mean(max_force, axis=-1), np.mean(min_force, axis=-1)
+    return (p1 - p2) / (p1 + p2)
+
+
 def wheel_load_reduction_rate(max_force, min_force, confidence=0.95, n_boot=4000, seed=0):
     """Thesis Eqs. 7.1-7.3: ``P1 = mean max F``, ``P2 = mean min F`` over realisations,
     ``rate = (P1 - P2) / (P1 + P2)``, with a bootstrap interval (realisations resampled
@@ -68,13 +75,11 @@ def wheel_load_reduction_rate(max_force, min_force, confidence=0.95, n_boot=4000
     if fmax.size != fmin.size:
         raise ValueError("max_force and min_force need one value per realisation each")
     p1, p2 = fmax.mean(), fmin.mean()
-    means = [
-        (fmax[i].mean(axis=1), fmin[i].mean(axis=1)) for i in _resamples(fmax.size, n_boot, seed)
-    ]
-    b1, b2 = (np.concatenate(m) for m in zip(*means))
-    boot = (b1 - b2) / (b1 + b2)
+    boot = np.concatenate(
+        [reduction_rate(fmax[i], fmin[i]) for i in _resamples(fmax.size, n_boot, seed)]
+    )
     alpha = (1 - confidence) / 2
-    return {"P1": float(p1), "P2": float(p2), "rate": float((p1 - p2) / (p1 + p2)),
+    return {"P1": float(p1), "P2": float(p2), "rate": float(reduction_rate(fmax, fmin)),
             "ci_low": float(np.quantile(boot, alpha)),
             "ci_high": float(np.quantile(boot, 1 - alpha))}  # fmt: skip
 

@@ -30,3 +30,16 @@ def test_thesis_ch7_commands_run_and_resume(tmp_path):
     # The same command again has nothing left to compute.
     again = subprocess.run(run, capture_output=True, text=True, timeout=600)
     assert again.returncode == 0 and "30/30" in again.stderr
+
+
+def test_validation_wang_command_runs(tmp_path):
+    command = [sys.executable, str(ROOT / "experiments/validation_wang/run.py"), "--lead-in",
+               "0.5", "--travel", "0.5", "--out", str(tmp_path)]  # fmt: skip
+    proc = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    table = pd.read_csv(tmp_path / "results.csv").set_index("model")
+    assert len(table) == 5
+    # Continuous pads and a smooth rail: a constant contact force, the static load.
+    wang = table.iloc[0]
+    assert wang["force_1_range_kN"] < 1e-6 * wang["force_1_static_kN"]
+    assert (tmp_path / "rail_profile.png").stat().st_size > 0

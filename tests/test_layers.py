@@ -49,6 +49,7 @@ ALLOWED = {
         "tmem.report",
         "tmem.viz",
     },  # fmt: skip
+    "tmem.shards": {"tmem.errors", "tmem.store", "tmem.study"},
     "tmem.sweep": {
         "tmem.errors",
         "tmem.report",

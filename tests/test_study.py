@@ -345,3 +345,34 @@ def test_ray_launcher_runs_a_two_point_sweep(tmp_path):
     assert proc.returncode == 0, proc.stderr
     table = pd.read_csv(tmp_path / "sweep.csv")
     assert table["track.subgrade.k"].tolist() == [20e6, 60e6] and (table["n"] == 3).all()
+
+
+def test_two_shards_merged_equal_one_run_bit_for_bit(tmp_path):
+    """One grid point split in two shards (disjoint realisation ranges, own run
+    directories), merged by ``tmem.summarise --merge``: the rows, the summary and the
+    records of one run of all realisations, bit for bit."""
+    base = [*TINY, "irregularity=chinese", "track.subgrade.k=40e6", "frames=3"]
+    whole = tmem.load_config([*base, "n_realisations=6", "record=[1,4]"])
+    run_study(Scenario.from_config(whole), tmp_path / "one", progress=False)
+    for name, first, record in (("a", 0, 1), ("b", 3, 4)):
+        cfg = tmem.load_config([*base, "n_realisations=3", f"first_realisation={first}",
+                                f"record=[{record}]"])  # fmt: skip
+        run_study(Scenario.from_config(cfg), tmp_path / name, progress=False)
+    assert sorted(pd.read_parquet(tmp_path / "b" / "realisations.parquet")["realisation"]) == [
+        3, 4, 5]  # fmt: skip
+    proc = subprocess.run([sys.executable, "-m", "tmem.summarise", "--merge", str(tmp_path / "m"),
+                           str(tmp_path / "b"), str(tmp_path / "a")],
+                          capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    for name in ("realisations.parquet", "summary.parquet", "records/realisation_00004.parquet",
+                 "records/frames_00001.parquet"):  # fmt: skip
+        merged, one = (pd.read_parquet(tmp_path / d / name) for d in ("m", "one"))
+        pd.testing.assert_frame_equal(merged, one, check_exact=True)
+    # Shards that overlap, or of another study, are refused with the reason.
+    c = tmem.load_config([*base, "n_realisations=2", "first_realisation=2", "record=[2]"])
+    run_study(Scenario.from_config(c), tmp_path / "c", progress=False)
+    bad = subprocess.run([sys.executable, "-m", "tmem.summarise", "--merge", str(tmp_path / "x"),
+                          str(tmp_path / "a"), str(tmp_path / "c")],
+                         capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert bad.returncode == 2 and "overlap those of" in bad.stderr
+    assert not (tmp_path / "x").exists()

@@ -165,6 +165,7 @@ class TmemConfig:
     seed: int = MISSING
     crn: bool = MISSING
     n_realisations: int = MISSING
+    first_realisation: int = MISSING
     engine: str = MISSING
     record: list[int] = MISSING
     frames: int = MISSING

@@ -132,7 +132,9 @@ class Scenario:
     ``irregularity``: a :class:`~tmem.irregularity.RandomIrregularity`, a
     :class:`~tmem.irregularity.MeasuredIrregularity`, or None (smooth rail). ``record``:
     the realisations whose full time series are kept, with ``frames`` layer profiles
-    each over the window. ``config``: the composed config as
+    each over the window. The study runs realisations ``first_realisation`` to
+    ``first_realisation + n_realisations - 1`` (a shard of a larger study when the first
+    is not 0); ``record`` lists some of them. ``config``: the composed config as
     plain data (what a run directory stores and a resume must match).
     """
 
@@ -143,6 +145,7 @@ class Scenario:
     outputs: Outputs
     engine: Engine
     n_realisations: int
+    first_realisation: int
     seed: int
     crn: bool
     record: tuple[int, ...]
@@ -156,14 +159,17 @@ class Scenario:
         model, plan = build(cfg)
         irr = irregularity_source(cfg)
         n = count(cfg, "n_realisations", 1)
+        first = count(cfg, "first_realisation", 0)
         seed = _get(cfg, "seed")
         if not 0 <= seed <= MAX_SEED:
             raise ConfigError("seed", seed, f"must be in 0..{MAX_SEED} (2^63 - 1)")
         record = tuple(int(r) for r in _get(cfg, "record"))
-        if any(not 0 <= r < n for r in record):
+        if any(not first <= r < first + n for r in record):
+            shard = "; a shard records its own, record=[] for none" if first else ""
             raise ConfigError(
-                "record", list(record), f"each must be a realisation of the study, 0..{n - 1}"
-            )
+                "record", list(record),
+                f"each must be a realisation of the study, {first}..{first + n - 1}{shard}",
+            )  # fmt: skip
         if model.n_wheels and irr is not None:
             check_ramp(plan)
         scenario = cls(
@@ -174,6 +180,7 @@ class Scenario:
             outputs=Outputs.from_config(cfg),
             engine=engine,
             n_realisations=n,
+            first_realisation=first,
             seed=int(seed),
             crn=bool(cfg.crn),
             record=record,

@@ -37,6 +37,8 @@ from tmem.result import CARBODY, LAYERS, SERIES
 
 #: Keys that may differ between a run and its resume (they do not change the rows).
 RESUME_FREE = ("hydra", "statistics", "frames")
+#: Keys added to the config after runs were stored, with the value those runs had.
+LATER_KEYS = {"first_realisation": 0}
 #: What a recording draws around the records, written once per run under ``records/``.
 SCENE_FILES = ("scene.yaml", "pads.parquet", "spectrum.parquet")
 #: Columns of a row that are not metrics (besides the grid point's keys).
@@ -240,8 +242,8 @@ def check_compatible(run_dir: Path, config: dict) -> None:
     run_dir = Path(run_dir)
     if (run_dir / "config.yaml").exists() and any((run_dir / "batches").glob("batch_*.parquet")):
         stored = _load_yaml(run_dir / "config.yaml")
-        if not isinstance(stored, dict) or _without(stored, RESUME_FREE) != _without(
-            config, RESUME_FREE
+        if not isinstance(stored, dict) or _without({**LATER_KEYS, **stored}, RESUME_FREE) != (
+            _without(config, RESUME_FREE)
         ):
             raise TmemError(
                 f"{run_dir}: holds results of a different config; "

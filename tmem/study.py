@@ -30,17 +30,20 @@ ROW_DISK_BYTES = 2 * 256
 
 @dataclass(frozen=True)
 class BatchPlan:
-    """Realisations ``0 .. n-1`` in consecutive batches of ``size``, made on demand."""
+    """Realisations ``first .. first + n - 1`` in consecutive batches of ``size``, made on
+    demand."""
 
     n: int
     size: int
+    first: int = 0
 
     @property
     def n_batches(self) -> int:
         return -(-self.n // self.size)
 
     def batch(self, k: int) -> list[int]:
-        return list(range(k * self.size, min((k + 1) * self.size, self.n)))
+        start = self.first + k * self.size
+        return list(range(start, min(start + self.size, self.first + self.n)))
 
     def count(self, batches) -> int:
         """Realisations in the batches ``batches`` (indices)."""
@@ -256,7 +259,9 @@ def run_study(scenario: Scenario, run_dir, point: dict | None = None, progress: 
     point = dict(point or {})
     runner = prepare(scenario, run_dir, point)
     store = Store.create(run_dir, scenario.config, point)
-    plan = BatchPlan(scenario.n_realisations, scenario.solver.batch_size)
+    plan = BatchPlan(
+        scenario.n_realisations, scenario.solver.batch_size, scenario.first_realisation
+    )
     done = store.finished(plan, runner.columns(point), runner.record)
     if runner.record:
         store.write_scene(*scene(scenario))

@@ -1,5 +1,7 @@
 """``python -m tmem.summarise RUN_DIR``: rebuild summaries, reports and recordings from
-the stores: of one job (a run directory) or of a whole sweep (a sweep directory)."""
+the stores: of one job (a run directory) or of a whole sweep (a sweep directory).
+``python -m tmem.summarise --merge OUT SHARD_DIR SHARD_DIR ...``: merge the shards of one
+grid point (:mod:`tmem.shards`) into the run directory ``OUT``."""
 
 from __future__ import annotations
 
@@ -12,7 +14,10 @@ from tmem.scenario import Outputs
 from tmem.study import write_outputs
 from tmem.sweep import job_dirs, write_sweep
 
-USAGE = "usage: python -m tmem.summarise RUN_DIR   (a job's run directory or a sweep directory)"
+USAGE = (
+    "usage: python -m tmem.summarise RUN_DIR   (a job's run directory or a sweep directory)\n"
+    "       python -m tmem.summarise --merge OUT SHARD_DIR SHARD_DIR ...   (shards of one study)"
+)
 
 
 def summarise(run_dir) -> str:
@@ -31,12 +36,22 @@ def summarise(run_dir) -> str:
     raise TmemError(f"RUN_DIR={str(run_dir)!r}: holds neither a tmem run nor a sweep of runs")
 
 
+def merged(out, shards) -> str:
+    """Merge ``shards`` into ``out``; returns what to print."""
+    from tmem.shards import merge
+
+    summary = merge(out, shards)
+    table = console_table(summary, Outputs.stored(out).statistics.confidence)
+    return f"{table}\n\nmerged {len(shards)} shards into {out} (summary.csv, report.md)"
+
+
 def main(argv: list[str]) -> int:
-    if len(argv) != 1 or argv[0].startswith("-"):
+    merging = len(argv) >= 3 and argv[0] == "--merge"
+    if not merging and (len(argv) != 1 or argv[0].startswith("-")):
         print(USAGE, file=sys.stderr)
         return 2
     try:
-        print(summarise(argv[0]))
+        print(merged(argv[1], argv[2:]) if merging else summarise(argv[0]))
     except TmemError as err:
         print(f"tmem: error: {err}", file=sys.stderr)
         return 2

@@ -200,19 +200,20 @@ def triple(points, name: str, k: int) -> np.ndarray:
 
 
 def verdict(claim: str, end: tuple) -> str:
-    """The verdict on a claimed behaviour from the first-to-last paired difference."""
+    """The verdict on a claimed behaviour from the first-to-last paired difference: a
+    trend must be significant in its direction; "negligible" and "no trend" (the thesis
+    reads the changes as noise) hold when the interval of the relative change lies
+    within +-NEGLIGIBLE, and fail when it lies outside."""
     d, lo, hi, rel, rlo, rhi = end
-    if claim == "negligible":
+    if claim in ("negligible", "no trend"):
         if -NEGLIGIBLE < rlo and rhi < NEGLIGIBLE:
             return "confirmed"
-        return "refuted" if (rlo > NEGLIGIBLE or rhi < -NEGLIGIBLE) else "not significant"
-    significant = lo > 0 or hi < 0
-    if claim == "no trend":
-        return "refuted" if significant else "confirmed (no trend at this N)"
-    if not significant:
-        return "not significant"
-    up = lo > 0
-    return "confirmed" if up == (claim == "increases") else "refuted"
+        if rlo > NEGLIGIBLE or rhi < -NEGLIGIBLE:
+            return "refuted"
+        return "not significant at this N"
+    if not (lo > 0 or hi < 0):
+        return "not significant at this N"
+    return "confirmed" if (lo > 0) == (claim == "increases") else "refuted"
 
 
 def unit(name: str) -> tuple[float, str]:
@@ -300,6 +301,18 @@ def claims_table(data, steps: pd.DataFrame) -> str:
             else "; ".join(f"{m.split('_')[0]}: {v}" for m, v in zip(metrics, verdicts))
         )
         lines.append(f"| {section} | {words} | {'; '.join(cells)} | {overall} |")
+    partial = [
+        f"{s} ({len(p)} points, n >= {min(len(r) for _, r in p)})"
+        for s, p in data.items()
+        if len(p) < 5 or min(len(r) for _, r in p) < 1000
+    ]
+    if partial:
+        lines += [
+            "",
+            "Unfinished sweeps (estimates from the points stored so far): "
+            + ", ".join(partial)
+            + ".",
+        ]
     lines += ["", ranking(data, steps)]
     return "\n".join(lines) + "\n"
 

@@ -222,3 +222,31 @@ def test_kernel_functions_equal_their_numpy_source():
     got = out.to_numpy()
     np.testing.assert_array_equal(got[:, 0], [catmull_rom(*row) for row in p])
     np.testing.assert_array_equal(got[:, 1], [newton_change(d, f) for d, f in zip(dF, F)])
+
+
+def test_an_engine_loaded_with_another_model_integrates_it_bit_for_bit():
+    """``BatchedEngine.load`` (a sweep's next point in the same engine, so its kernels are
+    not compiled again) gives the rows and records of a fresh engine of that model."""
+    first = Scenario.from_config(tmem.load_config([*SHORT, "track.pad.k=30e6"]))
+    other = Scenario.from_config(
+        tmem.load_config(
+            [*SHORT, "track.pad.k=90e6", "track.mortar.k=1.2e9", "track.subgrade.c=60e3"]
+        )
+    )
+    profiles = first.profiles(0, range(LANES))
+    kw = {"frames": FRAMES}
+    engine = engine_for(first.model, first.plan, profiles[0], **kw)
+    before = engine.run(range(LANES), profiles)
+    fresh = engine_for(other.model, other.plan, profiles[0], **kw).run(range(LANES), profiles)
+    engine.load(other.model)
+    loaded = engine.run(range(LANES), profiles)
+    assert loaded.metrics == fresh.metrics and loaded.metrics != before.metrics
+    for name in ("contact_force", "rail_under_wheel", "frames", "carbody_acceleration"):
+        assert np.array_equal(getattr(loaded.records[0], name), getattr(fresh.records[0], name))
+    engine.load(first.model)
+    assert engine.run(range(LANES), profiles).metrics == before.metrics
+    # A model of another shape (a longer domain: more DOFs) is refused, the engine kept.
+    longer = Scenario.from_config(tmem.load_config([*SHORT, "track.mesh.length=80"]))
+    with pytest.raises(ValueError, match="shape"):
+        engine.load(longer.model)
+    assert engine.run(range(LANES), profiles).metrics == before.metrics

@@ -62,15 +62,21 @@ def newton_keys(solver: Solver):
         ) from None
 
 
+#: The last batched engine built, kept for the next scenario of its shape: Taichi compiles
+#: the kernels of every new engine anew (2-10 s on 2 cores), and a sweep's points or a
+#: sensitivity study's samples differ in values only (``BatchedEngine.load``).
+_LAST_ENGINE: dict = {}
+
+
 def batched_engine(scenario: Scenario, n: int, record, profile):
-    """A :class:`~tmem.solve.batched.BatchedEngine` for ``n`` realisations at a time
-    (at most ``solver.batch_size``) on the sample grid of ``profile`` (None: smooth)."""
+    """A :class:`~tmem.solve.batched.BatchedEngine` of ``scenario`` for ``n`` realisations
+    at a time (at most ``solver.batch_size``) on the sample grid of ``profile`` (None:
+    smooth): the last one built, holding this scenario's model, if it has the same shape
+    and settings. Valid until the next call (which may hand it to another scenario)."""
     from tmem.solve.batched import BatchedEngine
 
     s = scenario.solver
-    return BatchedEngine(
-        scenario.model,
-        scenario.plan,
+    settings = dict(
         batch_size=min(s.batch_size, n),
         lanes=s.lanes,
         threads=s.threads or None,
@@ -78,10 +84,24 @@ def batched_engine(scenario: Scenario, n: int, record, profile):
         precision=s.precision,
         newton_tol=s.newton_tol,
         max_iter=s.newton_max_iter,
-        record=record,
+        record=tuple(sorted(set(record))),
         frames=scenario.frames,
         profile_grid=None if profile is None else profile.grid,
     )
+    key = (scenario.plan, tuple(settings.items()))
+    engine = _LAST_ENGINE.get(key)
+    if engine is not None:
+        try:
+            if engine.model is not scenario.model:
+                engine.load(scenario.model)
+            return engine
+        except ValueError:
+            pass
+    for old in _LAST_ENGINE.values():
+        old.close()
+    _LAST_ENGINE.clear()
+    _LAST_ENGINE[key] = BatchedEngine(scenario.model, scenario.plan, **settings)
+    return _LAST_ENGINE[key]
 
 
 def reference_engine(scenario: Scenario):
@@ -106,7 +126,7 @@ class BatchRunner:
         self.seed = scenario.stream({}) if seed is None else int(seed)
         self.batch_size = int(batch_size or scenario.solver.batch_size)
         self.record = list(scenario.record)
-        self.engine = None
+        self.engine = None  # the reference engine (the batched one: batched_engine)
 
     def run(self, realisations):
         """Integrate up to ``batch_size`` realisations: a :class:`BatchOutput`."""
@@ -115,9 +135,8 @@ class BatchRunner:
         with newton_keys(self.scenario.solver):
             if self.scenario.engine == "reference":
                 return self._run_reference(realisations, profs)
-            if self.engine is None:
-                self.engine = batched_engine(self.scenario, self.batch_size, self.record, profs[0])
-            return self.engine.run(realisations, profs)
+            engine = batched_engine(self.scenario, self.batch_size, self.record, profs[0])
+            return engine.run(realisations, profs)
 
     def run_all(self, realisations):
         """Any number of realisations, in batches: one :class:`BatchOutput`."""

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import taichi as ti
+from taichi.lang.matrix import VectorType
 
 from tmem.errors import ConvergenceError
 from tmem.irregularity.synthesis import catmull_rom
@@ -42,6 +43,12 @@ catmull_rom_ti = ti.func(catmull_rom)
 newton_change_ti = ti.func(newton_change)
 #: Channels of the recorded series (``BatchedEngine.series[slot, step, channel, wheel]``).
 FORCE, RAIL, WHEEL, IRREGULARITY = (SERIES.index(name) for name in SERIES)
+#: The fields that hold a model's matrices (BatchedEngine.load refills them) ...
+MATRICES = ("lu", "m_cols", "m_vals", "c_cols", "c_vals", "g_track", "z0_track", "layer", "rail",
+            "y_track", "compliance", "y_veh", "a_veh_inv", "m_veh", "c_veh", "k_veh", "g_veh",
+            "z0_veh", "delta0", "wheel", "r_wheel")  # fmt: skip
+#: ... and of those, the integer ones (indices).
+INDICES = ("m_cols", "c_cols", "layer", "rail", "wheel")
 BODY_ACC = CARBODY.index("carbody_acceleration")
 
 
@@ -114,12 +121,14 @@ class BatchedEngine:
         self.profile_grid = tuple(profile_grid) if profile_grid and model.n_wheels else None
         self.irregular = self.profile_grid is not None
         self.n, self.nw = model.track.n_dof, model.n_wheels
-        self._allocate(self._precompute())
+        self._allocate(self._precompute(model))
 
     # -- precomputation (numpy, float64; the LU by a Taichi kernel) -----------------------
-    def _precompute(self) -> dict:
-        """The matrices the kernels read, as numpy arrays (float64)."""
-        model, plan = self.model, self.plan
+    def _precompute(self, model: Model) -> dict:
+        """What the kernels read of ``model``: the arrays of the matrix fields (``MATRICES``;
+        float64, int for indices), the static equilibrium ``Z0``, ``F0`` and the values
+        the kernels are compiled with (``statics``)."""
+        plan = self.plan
         track = model.track
         n = track.n_dof
         bands = [band_matrices(track, plan.time(q)) for q in range(plan.n_phases)]
@@ -153,96 +162,124 @@ class BatchedEngine:
         # B F0 + (K_0 - K_q) Z0 (docs/model.md): K_0 - K_q holds only the moved pads, so
         # no product of the full stiffness with Z0 (~1e8 N on a rail DOF) leaves its
         # round-off behind as a spurious load.
-        self.Z0, self.F0 = static_equilibrium(model)
-        bf0 = model.B @ self.F0
+        Z0, F0 = static_equilibrium(model)
+        bf0 = model.B @ F0
         host["g_track"] = np.stack(
-            [bf0[:n] + band_matvec(bands[0][2] - b[2], self.Z0[:n]) for b in bands]
+            [bf0[:n] + band_matvec(bands[0][2] - b[2], Z0[:n]) for b in bands]
         )
+        host["z0_track"] = Z0[:n]
+        layer = np.full(n, -1)
+        for i in range(len(LAYERS)):
+            layer[track.layer_dofs(i)] = i
+        host["layer"], host["rail"] = layer, model.rail_dofs
+        statics = {"m_width": host["m_cols"].shape[1], "c_width": host["c_cols"].shape[1],
+                   "n_points": len(model.rail_dofs),  # wheels, or moving loads
+                   "nu": model.vehicle.n_dof if nw else 1}  # fmt: skip
         if nw:
-            host["g_veh"] = bf0[n:]
-            host["delta0"] = model.compression(self.Z0, np.zeros(nw))
-        return host
+            v, c = model.vehicle, model.contact
+            host.update(g_veh=bf0[n:], delta0=model.compression(Z0, np.zeros(nw)), m_veh=v.M,
+                        c_veh=v.C, k_veh=v.K, z0_veh=Z0[n:], wheel=v.wheel_dofs,
+                        r_wheel=model.wheel_positions)  # fmt: skip
+            statics.update(body=v.carbody_dof, carbody_dofs=(v.carbody_dof, v.carbody_pitch_dof),
+                           hertz_G=float(getattr(c, "G", 0.0)),
+                           linear_kc=float(getattr(c, "kc", 0.0)))  # fmt: skip
+        return {"matrices": host, "Z0": Z0, "F0": F0, "statics": statics}
 
-    def _allocate(self, host: dict):
-        model, L = self.model, self.lanes
+    def load(self, model: Model) -> None:
+        """Integrate ``model`` from now on: another model of the same shape (mesh,
+        vehicle, contact law; other support or layer values, e.g. a sweep's next point),
+        taken into this engine's fields so that its compiled kernels serve it (Taichi
+        compiles a kernel anew for every engine, seconds each). Raises ValueError if the
+        kernels would differ."""
+        pre = self._precompute(model)
+        arrays = self._arrays(pre["matrices"])
+        same = pre["statics"] == self._statics and all(
+            getattr(self, name).shape == a.shape for name, a in arrays.items()
+        )
+        if not same or model.n_wheels != self.nw or model.track.n_dof != self.n:
+            raise ValueError("the model differs from the engine's in shape or contact law")
+        self.model, self.Z0, self.F0 = model, pre["Z0"], pre["F0"]
+        for name, a in arrays.items():
+            getattr(self, name).from_numpy(a)
+
+    def _arrays(self, matrices: dict) -> dict:
+        """The matrix fields' arrays in the engine's precision (indices as int32)."""
+        npr = np.float32 if self.precision == "f32" else np.float64
+        return {name: np.asarray(matrices[name]).astype(np.int32 if name in INDICES else npr)
+                for name in MATRICES if name in matrices}  # fmt: skip
+
+    def _allocate(self, pre: dict):
+        L = self.lanes
+        self.Z0, self.F0 = pre["Z0"], pre["F0"]
+        self._statics = pre["statics"]
+        self.__dict__.update(self._statics)
         # At least two blocks: a field axis of length 1 is compiled differently, and a
         # realisation's round-off must not depend on the batch size.
         nb, n, nw = max(self.n_blocks, 2), self.n, max(self.nw, 1)
         real = self.real
-        npr = np.float32 if self.precision == "f32" else np.float64
         vec = ti.types.vector(L, real)
 
-        def field(arr, dtype=real):
-            f = ti.field(dtype, shape=arr.shape)
-            f.from_numpy(arr.astype(npr if dtype == real else np.int32))
+        # Every field in one SNode tree of this engine's own, freed by close().
+        builder = ti.FieldsBuilder()
+
+        def new(dtype, shape):
+            f = dtype.field() if isinstance(dtype, VectorType) else ti.field(dtype)
+            shape = (shape,) if isinstance(shape, int) else tuple(shape)
+            builder.dense(ti.axes(*range(len(shape))), shape).place(f)
             return f
 
         # Track state per block, one vector of lanes per DOF: the deviation u = Z - Z0,
         # Newmark's predictors p = a0 u + a2 v + a and s = a1 u + v (see _newmark_track),
         # and z_star, the right-hand side and then the solution without contact forces.
         for name in ("u", "p_pred", "s_pred", "z_star"):
-            setattr(self, name, vec.field(shape=(nb, n)))
-        self.nu = model.vehicle.n_dof if self.nw else 1
+            setattr(self, name, new(vec, (nb, n)))
         # The same for the vehicle, with its velocity (for the car-body acceleration).
         for name in ("u_veh", "p_veh", "s_veh", "v_veh", "rhs_veh", "z_star_veh"):
-            setattr(self, name, vec.field(shape=(nb, self.nu)))
+            setattr(self, name, new(vec, (nb, self.nu)))
         # Wheel forces (N) and irregularity under the wheels (m), per block ...
-        self.force = vec.field(shape=(nb, nw))
-        self.z_wheel = vec.field(shape=(nb, nw))
+        self.force = new(vec, (nb, nw))
+        self.z_wheel = new(vec, (nb, nw))
         # ... and per realisation for the contact Newton, with the compression (m) the
         # wheels would have without contact forces.
-        self.delta_free = ti.field(ti.f64, shape=(nb * L, nw))
-        self.z_wheel_r = ti.field(ti.f64, shape=(nb * L, nw))
-        self.force_r = ti.field(ti.f64, shape=(nb * L, nw))
-        # Track matrices: LU of A_q per phase, M and C_q in ELL form, static loads g_q.
-        self.lu = field(host["lu"])
-        self.m_cols, self.m_vals = field(host["m_cols"], ti.i32), field(host["m_vals"])
-        self.c_cols, self.c_vals = field(host["c_cols"], ti.i32), field(host["c_vals"])
-        self.m_width, self.c_width = host["m_cols"].shape[1], host["c_cols"].shape[1]
-        self.g_track = field(host["g_track"])
-        self.z0_track = field(self.Z0[:n])
-        layer = np.full(n, -1)
-        for i in range(len(LAYERS)):
-            layer[model.track.layer_dofs(i)] = i
-        self.layer = field(layer, ti.i32)
-        self.n_points = len(model.rail_dofs)  # wheels, or moving loads
-        self.rail = field(model.rail_dofs, ti.i32)
-        if self.nw:
-            v = model.vehicle
-            # Y = A^-1 B of track (per phase) and vehicle, G_q = B^T Y (m/N).
-            self.y_track, self.compliance = field(host["y_track"]), field(host["compliance"])
-            self.y_veh, self.a_veh_inv = field(host["y_veh"]), field(host["a_veh_inv"])
-            self.m_veh, self.c_veh, self.k_veh = field(v.M), field(v.C), field(v.K)
-            self.g_veh, self.z0_veh = field(host["g_veh"]), field(self.Z0[n:])
-            self.delta0 = field(host["delta0"])
-            self.body = v.carbody_dof
-            self.carbody_dofs = (v.carbody_dof, v.carbody_pitch_dof)
-            self.wheel = field(v.wheel_dofs, ti.i32)
-            self.r_wheel = field(model.wheel_positions)
-            c = model.contact
-            self.hertz_G = float(getattr(c, "G", 0.0))
-            self.linear_kc = float(getattr(c, "kc", 0.0))
+        self.delta_free = new(ti.f64, (nb * L, nw))
+        self.z_wheel_r = new(ti.f64, (nb * L, nw))
+        self.force_r = new(ti.f64, (nb * L, nw))
+        # The model's matrices (MATRICES): the LU of A_q per phase, M and C_q in ELL form,
+        # static loads g_q, Z0; Y = A^-1 B of track (per phase) and vehicle, G_q = B^T Y
+        # (m/N), the vehicle's matrices. load() refills them for another model.
+        arrays = self._arrays(pre["matrices"])
+        for name, a in arrays.items():
+            setattr(self, name, new(ti.i32 if name in INDICES else real, a.shape))
         # SPEC 7 reductions per lane.
-        self.layer_min = vec.field(shape=(nb, len(LAYERS)))
-        self.force_max = vec.field(shape=(nb, nw))
-        self.force_min = vec.field(shape=(nb, nw))
-        self.unloaded = vec.field(shape=(nb, nw))
-        self.unloaded_any = vec.field(shape=nb)
-        self.acc_max = vec.field(shape=nb)
-        self.acc_sq = vec.field(shape=nb)
-        self.failed = ti.field(ti.i32, shape=nb)
+        self.layer_min = new(vec, (nb, len(LAYERS)))
+        self.force_max = new(vec, (nb, nw))
+        self.force_min = new(vec, (nb, nw))
+        self.unloaded = new(vec, (nb, nw))
+        self.unloaded_any = new(vec, nb)
+        self.acc_max = new(vec, nb)
+        self.acc_sq = new(vec, nb)
+        self.failed = new(ti.i32, nb)
         # Time series of the recorded realisations: [slot, step, channel, wheel].
         self.n_rec_steps = len(self.plan.recorded_steps)
         n_rec = max(len(self.record), 1)
-        self.rec_block = ti.field(ti.i32, shape=n_rec)
-        self.rec_lane = ti.field(ti.i32, shape=n_rec)
-        self.series = ti.field(real, shape=(n_rec, self.n_rec_steps, len(SERIES), self.n_points))
-        self.carbody = ti.field(real, shape=(n_rec, self.n_rec_steps, len(CARBODY)))
+        self.rec_block = new(ti.i32, n_rec)
+        self.rec_lane = new(ti.i32, n_rec)
+        self.series = new(real, (n_rec, self.n_rec_steps, len(SERIES), self.n_points))
+        self.carbody = new(real, (n_rec, self.n_rec_steps, len(CARBODY)))
         # Layer profiles: the track state Z of the recorded realisations on frame steps.
-        self.frames = ti.field(real, shape=(n_rec, max(len(self.frame_steps), 1), n))
+        self.frames = new(real, (n_rec, max(len(self.frame_steps), 1), n))
         if self.profile_grid is not None:
             self.prof_x0, self.prof_dx, self.prof_n = self.profile_grid
-            self.profile_z = ti.field(real, shape=(self.batch_size, self.prof_n))
+            self.profile_z = new(real, (self.batch_size, self.prof_n))
+        self._tree = builder.finalize()
+        for name, a in arrays.items():
+            getattr(self, name).from_numpy(a)
+
+    def close(self) -> None:
+        """Free the engine's fields (it cannot run after this)."""
+        if self._tree is not None:
+            self._tree.destroy()
+            self._tree = None
 
     def _set_profiles(self, profiles):
         """Store each lane's profile samples (on the grid given at construction)."""

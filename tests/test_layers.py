@@ -26,6 +26,7 @@ ALLOWED = {
         "tmem.irregularity.synthesis",
     },  # fmt: skip
     "tmem.config": {"tmem.errors"},
+    "tmem.sobol": {"tmem.errors"},
     "tmem.store": {"tmem.errors", "tmem.result"},
     "tmem.scenario": {
         "tmem.errors",
@@ -35,6 +36,7 @@ ALLOWED = {
         "tmem.solve.plan",
         "tmem.config",
         "tmem.store",
+        "tmem.sobol",
     },  # fmt: skip
     "tmem.report": {"tmem.stats", "tmem.metrics", "tmem.scenario", "tmem.store"},
     "tmem.viz": {"tmem.stats", "tmem.metrics", "tmem.result", "tmem.store"},
@@ -52,6 +54,7 @@ ALLOWED = {
     "tmem.shards": {"tmem.errors", "tmem.store", "tmem.study"},
     "tmem.sweep": {
         "tmem.errors",
+        "tmem.sobol",
         "tmem.report",
         "tmem.scenario",
         "tmem.store",
@@ -60,10 +63,10 @@ ALLOWED = {
     },
 }
 #: Entry points: they may import anything.
-ENTRY = ("tmem", "tmem.experiment", "tmem.summarise")
+ENTRY = ("tmem", "tmem.experiment", "tmem.sensitivity", "tmem.summarise")
 #: Modules that may import Hydra or OmegaConf (read a config).
-CONFIG_READERS = {"tmem", "tmem.experiment", "tmem.config", "tmem.scenario", "tmem.grid",
-                  "tmem.sweep"}  # fmt: skip
+CONFIG_READERS = {"tmem", "tmem.experiment", "tmem.sensitivity", "tmem.config", "tmem.scenario",
+                  "tmem.sobol", "tmem.grid", "tmem.sweep"}  # fmt: skip
 
 
 def modules():

@@ -151,6 +151,16 @@ class StatisticsConfig:
 
 
 @dataclass
+class SensitivityConfig:
+    """A Sobol sensitivity study (:mod:`tmem.sobol`): ``parameters`` maps config keys to
+    ``[low, high]`` (null: not varied); ``sample`` is the design row a job runs."""
+
+    parameters: dict[str, list[float] | None] = MISSING
+    n_base: int = MISSING
+    sample: int = MISSING
+
+
+@dataclass
 class TmemConfig:
     """The whole config. ``vehicle`` is a :class:`HalfCarConfig` or a
     :class:`MovingLoadConfig` (by its ``type``; each group option names its schema)."""
@@ -169,6 +179,7 @@ class TmemConfig:
     engine: str = MISSING
     record: list[int] = MISSING
     frames: int = MISSING
+    sensitivity: SensitivityConfig | None = None
 
 
 def register() -> None:

@@ -27,6 +27,7 @@ from tmem.errors import TmemError, TmemWarning
 from tmem.grid import grid_point
 from tmem.report import console_table
 from tmem.scenario import Scenario
+from tmem.sobol import SAMPLE_KEY
 from tmem.store import check_writable
 from tmem.study import prepare, run_study
 
@@ -57,8 +58,12 @@ def main(cfg: DictConfig) -> None:
         print(f"\ntmem: interrupted; the finished batches are stored in {run_dir}: rerun the "
               "same command to resume", file=sys.stderr)  # fmt: skip
         sys.exit(130)
-    print(console_table(summary, scenario.statistics.confidence))
     n = scenario.n_realisations
+    if not scenario.outputs.reports:  # a sensitivity sample: the study reports at its end
+        sample = scenario.config["sensitivity"]["sample"]
+        print(f"tmem: {n} realisations of {SAMPLE_KEY}={sample} in {run_dir}")
+        return
+    print(console_table(summary, scenario.statistics.confidence))
     print(f"\n{n} realisations; results in {run_dir} (report.md, recording.rrd)")
     print(f"open the recording with: rerun {Path(run_dir) / 'recording.rrd'}")
 
@@ -156,8 +161,14 @@ def check_overrides(argv: list[str]) -> None:
         EXISTED.add(str(Path(run_dir).absolute()))
 
 
-if __name__ == "__main__":
+def cli(argv: list[str]) -> None:
+    """Run ``python -m tmem.experiment ARGV``: check the overrides, then let Hydra run."""
     register()
     warnings.showwarning = show_warning
-    check_overrides(sys.argv[1:])
+    sys.argv = [sys.argv[0], *argv]
+    check_overrides(argv)
     main()
+
+
+if __name__ == "__main__":
+    cli(sys.argv[1:])

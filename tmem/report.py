@@ -215,3 +215,63 @@ def write_sweep_report(sweep_dir, table: pd.DataFrame, params: list[str]) -> Pat
     path = sweep_dir / "report.md"
     _write(path, "\n".join(out))
     return path
+
+
+def write_sensitivity_report(sweep_dir, design, per_sample: pd.DataFrame, idx: pd.DataFrame,
+                             confidence: float) -> Path:  # fmt: skip
+    """``report.md``, ``figures/sensitivity.png`` (indices with intervals) and
+    ``figures/samples.png`` (each output against each parameter) of a sensitivity study:
+    ``per_sample`` from :func:`tmem.sobol.outputs`, ``idx`` from :func:`tmem.sobol.indices`."""
+    sweep_dir = Path(sweep_dir)
+    remove_temporaries(sweep_dir / "figures")
+    keys, outputs = list(design.keys), list(idx["output"].unique())
+    level = f"{100 * confidence:g} %"
+    out = ["# tmem sensitivity report", "",
+           f"Sobol indices of {len(keys)} parameters (uniform over the bounds below) from "
+           f"{design.n_samples} samples (N = {design.n_base} base samples of the Saltelli "
+           f"design, seed {design.seed}), each the mean over {int(per_sample['n'].min())} "
+           "realisations with common random numbers (the same profiles at every sample). "
+           f"S1: first-order index; ST: total index; [{level} bootstrap interval].", "",
+           "| parameter | low | high |", "|---|---|---|"]  # fmt: skip
+    out += [f"| `{k}` | {lo:.4g} | {hi:.4g} |" for k, (lo, hi) in zip(keys, design.bounds)]
+    for name in outputs:
+        rows = idx[idx["output"] == name].sort_values("ST", ascending=False)
+        out += ["", f"## {name}", "", "| parameter | S1 | ST |", "|---|---|---|"]
+        for r in rows.itertuples():
+            out.append(f"| `{r.parameter}` | {r.S1:.3f} [{r.S1_low:.3f}, {r.S1_high:.3f}] | "
+                       f"{r.ST:.3f} [{r.ST_low:.3f}, {r.ST_high:.3f}] |")  # fmt: skip
+        share = rows["noise_share"].iloc[0]
+        out += ["", f"Sum of S1: {rows['S1'].sum():.3f}. Within-sample scatter of the mean "
+                f"(standard error squared) / variance across samples: {share:.2g}."]  # fmt: skip
+    fig, axes = _grid(len(outputs))
+    y = np.arange(len(keys))
+    for ax, name in zip(axes, outputs):
+        rows = idx[idx["output"] == name].set_index("parameter").loc[keys]
+        for shift, (s, colour) in zip((-0.2, 0.2), (("S1", "tab:blue"), ("ST", "tab:orange"))):
+            err = [rows[s] - rows[f"{s}_low"], rows[f"{s}_high"] - rows[s]]
+            ax.barh(y + shift, rows[s], 0.4, xerr=err, color=colour, label=s, capsize=2)
+        ax.set_yticks(y, keys)
+        ax.invert_yaxis()
+        ax.set_xlabel("Sobol index")
+        ax.set_title(name, fontsize=9)
+    axes[0].legend(fontsize=8)
+    _save(fig, sweep_dir / "figures" / "sensitivity.png")
+    fig, axes = plt.subplots(len(outputs), len(keys), figsize=(2.2 * len(keys),
+                             2.0 * len(outputs)), squeeze=False, layout="constrained")  # fmt: skip
+    values = design.samples()[per_sample["sample"].to_numpy()]
+    for i, name in enumerate(outputs):
+        for j, key in enumerate(keys):
+            ax = axes[i, j]
+            ax.plot(values[:, j], per_sample[name], ".", ms=2, alpha=0.5)
+            ax.tick_params(labelsize=6)
+            if i == len(outputs) - 1:
+                ax.set_xlabel(key, fontsize=7)
+            if j == 0:
+                ax.set_ylabel(name, fontsize=7)
+    _save(fig, sweep_dir / "figures" / "samples.png")
+    out += ["", "![indices](figures/sensitivity.png)", "",
+            "Each sample's output against each parameter:", "", "![samples](figures/samples.png)",
+            "", "Every index in `sensitivity.csv`; every sample in `samples.csv`.", ""]  # fmt: skip
+    path = sweep_dir / "report.md"
+    _write(path, "\n".join(out))
+    return path

@@ -20,6 +20,7 @@ from typing import Literal, get_args
 import numpy as np
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
+from tmem import sobol
 from tmem.errors import ConfigError, TmemError, TmemWarning
 from tmem.grid import stream_seed
 from tmem.irregularity import (
@@ -102,14 +103,22 @@ class Statistics:
 @dataclass(frozen=True)
 class Outputs:
     """What a study's summary, report and recording need from its scenario: the
-    statistics and the scenario in a few Markdown lines."""
+    statistics, the scenario in a few Markdown lines, and the sensitivity design the job
+    is a sample of (None for others). A sample writes no report or recording of its own:
+    its study reports the design as a whole, and a thousand per-sample reports would
+    cost more than the samples."""
 
     statistics: Statistics
     description: tuple[str, ...]
+    design: sobol.Design | None = None
 
     @classmethod
     def from_config(cls, cfg) -> Outputs:
-        return cls(statistics(cfg), describe(cfg))
+        return cls(statistics(cfg), describe(cfg), sobol.design(cfg))
+
+    @property
+    def reports(self) -> bool:
+        return self.design is None
 
     @classmethod
     def stored(cls, run_dir) -> Outputs:
@@ -154,7 +163,9 @@ class Scenario:
 
     @classmethod
     def from_config(cls, cfg: DictConfig) -> Scenario:
-        """Check ``cfg`` (a composed config) and build its scenario."""
+        """Check ``cfg`` (a composed config) and build its scenario (at its sensitivity
+        sample's parameters, if it is one: :func:`tmem.sobol.apply`)."""
+        cfg = sobol.apply(cfg)
         engine = choice(cfg, "engine", get_args(Engine))
         model, plan = build(cfg)
         irr = irregularity_source(cfg)

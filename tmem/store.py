@@ -38,7 +38,7 @@ from tmem.result import CARBODY, LAYERS, SERIES
 #: Keys that may differ between a run and its resume (they do not change the rows).
 RESUME_FREE = ("hydra", "statistics", "frames")
 #: Keys added to the config after runs were stored, with the value those runs had.
-LATER_KEYS = {"first_realisation": 0}
+LATER_KEYS = {"first_realisation": 0, "sensitivity": None}
 #: What a recording draws around the records, written once per run under ``records/``.
 SCENE_FILES = ("scene.yaml", "pads.parquet", "spectrum.parquet")
 #: Columns of a row that are not metrics (besides the grid point's keys).

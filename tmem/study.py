@@ -314,9 +314,9 @@ def run_study(scenario: Scenario, run_dir, point: dict | None = None, progress: 
 
 
 def write_outputs(run_dir, outputs: Outputs | None = None) -> pd.DataFrame:
-    """Summary, report and recording of the stored rows of ``run_dir`` (by its stored
-    config unless ``outputs`` is given); returns the summary. Rebuilds everything but
-    the batches and the stored config."""
+    """Summary, report and recording (if ``outputs.reports``) of the stored rows of
+    ``run_dir`` (by its stored config unless ``outputs`` is given); returns the summary.
+    Rebuilds everything but the batches and the stored config."""
     from tmem.report import write_study_report
     from tmem.viz.recording import write_study_recording
 
@@ -328,8 +328,9 @@ def write_outputs(run_dir, outputs: Outputs | None = None) -> pd.DataFrame:
         raise TmemError(f"{run_dir}: no finished batch to summarise")
     summary = summary_table(rows, point, outputs.statistics)
     store.write_results(rows, summary)
-    records = store.recorded()
-    write_study_report(run_dir, rows, summary, point, outputs, records)
-    confidence = outputs.statistics.confidence
-    write_study_recording(run_dir, rows, summary, point, confidence)
+    if outputs.reports:
+        records = store.recorded()
+        write_study_report(run_dir, rows, summary, point, outputs, records)
+        confidence = outputs.statistics.confidence
+        write_study_recording(run_dir, rows, summary, point, confidence)
     return summary

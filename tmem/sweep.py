@@ -8,6 +8,10 @@ multirun the :class:`SweepSummary` callback writes, next to the jobs::
     report.md, figures/        headline metrics against the grid, with intervals
     sweep.rrd                  the same for the Rerun viewer
 
+or, for a sensitivity study (a sweep over ``sensitivity.sample``, :mod:`tmem.sobol`),
+``samples.csv``, ``sensitivity.csv`` (Sobol indices) and their report instead of the
+grid's report and recording.
+
 ``python -m tmem.summarise SWEEP_DIR`` rebuilds all of it (and each job's summary, report
 and recording) from the stores.
 """
@@ -20,8 +24,9 @@ import pandas as pd
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
+from tmem import sobol
 from tmem.errors import TmemError
-from tmem.report import varying, write_sweep_report
+from tmem.report import varying, write_sensitivity_report, write_sweep_report
 from tmem.scenario import Outputs
 from tmem.store import Store, atomic_write, read_point
 from tmem.viz.recording import write_sweep_recording
@@ -71,12 +76,28 @@ def write_sweep(sweep_dir, rebuild: bool = False) -> pd.DataFrame:
     for name, write in (("sweep.parquet", lambda p: table.to_parquet(p, index=False)),
                         ("sweep.csv", lambda p: table.to_csv(p, index=False))):  # fmt: skip
         atomic_write(sweep_dir / name, write)
-    write_sweep_report(sweep_dir, table, params)
     jobs = job_dirs(sweep_dir)
+    outputs = Outputs.stored(jobs[0])
+    confidence = outputs.statistics.confidence
+    if outputs.design is not None:
+        write_sensitivity(sweep_dir, table, outputs.design, confidence)
+        return table
+    write_sweep_report(sweep_dir, table, params)
     rows = {job.name: Store.open(job).rows() for job in jobs}
-    confidence = Outputs.stored(jobs[0]).statistics.confidence
     write_sweep_recording(sweep_dir, table, params, varying(table, params), rows, confidence)
     return table
+
+
+def write_sensitivity(sweep_dir: Path, table: pd.DataFrame, design, confidence: float) -> None:
+    """``samples.csv`` (each sample's parameters and outputs), ``sensitivity.csv`` (the
+    Sobol indices) and the sensitivity report of a sweep over a design's samples."""
+    per_sample = sobol.outputs(table, confidence)
+    values = pd.DataFrame(design.samples()[per_sample["sample"]], columns=list(design.keys))
+    samples = pd.concat([per_sample[["sample"]], values, per_sample.drop(columns="sample")], axis=1)
+    idx = sobol.indices(per_sample, design, confidence)
+    for name, frame in (("samples.csv", samples), ("sensitivity.csv", idx)):
+        atomic_write(sweep_dir / name, lambda p, f=frame: f.to_csv(p, index=False))
+    write_sensitivity_report(sweep_dir, design, per_sample, idx, confidence)
 
 
 class SweepSummary(Callback):
@@ -86,4 +107,7 @@ class SweepSummary(Callback):
         sweep_dir = config.hydra.sweep.dir
         table = write_sweep(sweep_dir)
         print(f"tmem: sweep of {len(table)} grid points summarised in {sweep_dir}/sweep.csv")
-        print(f"open the recording with: rerun {Path(sweep_dir) / 'sweep.rrd'}")
+        if (Path(sweep_dir) / "sensitivity.csv").exists():
+            print(f"Sobol indices in {sweep_dir}/sensitivity.csv; read {sweep_dir}/report.md")
+        else:
+            print(f"open the recording with: rerun {Path(sweep_dir) / 'sweep.rrd'}")

@@ -1,0 +1,19 @@
+# @package _global_
+# Sobol sensitivity of the six track parameters over the thesis chapter 7 ranges (uniform),
+# one job per sample of the design: python -m tmem.sensitivity (README, "Sensitivity").
+sensitivity:
+  parameters:             # config key: [low, high] (SI)
+    track.pad.k: [20e6, 100e6]         # k1, N/m per pad
+    track.pad.c: [20e3, 100e3]         # c1, N s/m per pad
+    track.mortar.k: [500e6, 1300e6]    # k2, N/m^2
+    track.mortar.c: [40e3, 120e3]      # c2, N s/m^2
+    track.subgrade.k: [20e6, 100e6]    # k3, N/m^2
+    track.subgrade.c: [50e3, 130e3]    # c3, N s/m^2
+  n_base: 64              # N, a power of two: N (D + 2) = 512 samples
+  sample: 0               # the design row of a job (the command sweeps 0 .. N (D + 2) - 1)
+n_realisations: 16        # R: realisations per sample, the same profiles at every sample
+solver:
+  batch_size: 16          # one batch per sample: two blocks of 8 lanes, one per core
+  lanes: 8
+record: []                # no time series per sample
+frames: 0

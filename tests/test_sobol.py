@@ -1,0 +1,98 @@
+"""The Sobol sensitivity study: design, analysis against closed-form indices, checks."""
+
+import numpy as np
+import pandas as pd
+import pytest
+from omegaconf import OmegaConf
+
+import tmem
+from tmem.errors import ConfigError, TmemError
+from tmem.scenario import Scenario
+from tmem.sobol import OUTPUTS, SAMPLE_KEY, Design, apply, design, indices
+
+SOBOL = ["+study=sobol"]
+
+
+def test_indices_match_closed_form_of_an_interacting_function():
+    """Y = x1 + x2 + x1 x2 (+ 0 x3), x uniform on [-1, 1]: Var x = 1/3, Var x1 x2 = 1/9,
+    Var Y = 7/9, so S1 = (3/7, 3/7, 0) and ST = (4/7, 4/7, 0)."""
+    d = Design(("a", "b", "c"), ((-1.0, 1.0),) * 3, n_base=1024, seed=3)
+    x = d.samples()
+    y = x[:, 0] + x[:, 1] + x[:, 0] * x[:, 1]
+    per_sample = pd.DataFrame({"sample": np.arange(d.n_samples), "n": 1})
+    for name in OUTPUTS:
+        per_sample[name], per_sample[f"{name}/se"] = y, 0.0
+    idx = indices(per_sample.sample(frac=1.0, random_state=0), d, 0.95)  # any row order
+    got = idx[idx["output"] == "rail_displacement_max"].set_index("parameter")
+    exact_s1, exact_st = np.array([3, 3, 0]) / 7, np.array([4, 4, 0]) / 7
+    # On the scrambled Sobol sequence the estimators converge about as 1/N (quasi Monte
+    # Carlo), not 1/sqrt(N): 0.003 off at N = 1024, so 0.01 is a bound, the interaction
+    # (ST - S1 = 1/7) is resolved, and the bootstrap interval (half-width 0.06) holds it.
+    for k, key in enumerate("abc"):
+        for s, exact in (("S1", exact_s1[k]), ("ST", exact_st[k])):
+            assert abs(got.loc[key, s] - exact) < 0.01, (key, s)
+            assert got.loc[key, f"{s}_low"] - 1e-12 <= exact <= got.loc[key, f"{s}_high"] + 1e-12
+    assert (got["noise_share"] == 0).all()
+
+
+def test_analysis_needs_every_sample():
+    d = Design(("a",), ((0.0, 1.0),), n_base=4, seed=0)
+    per_sample = pd.DataFrame({"sample": [0, 1, 2], "n": 2})
+    with pytest.raises(TmemError, match="3 of 12 samples finished"):
+        indices(per_sample, d, 0.95)
+
+
+def test_a_sample_sets_its_parameters_and_nothing_else():
+    cfg = tmem.load_config([*SOBOL, f"{SAMPLE_KEY}=5"])
+    d = design(cfg)
+    assert d.n_samples == 64 * 8 and len(d.keys) == 6
+    row = d.samples()[5]
+    out = apply(cfg)
+    for key, value in zip(d.keys, row):
+        lo, hi = d.bounds[d.keys.index(key)]
+        assert lo <= value <= hi
+        assert OmegaConf.select(out, key) == value
+    assert OmegaConf.select(cfg, "track.pad.k") == 60e6  # the config itself is kept
+    sc = Scenario.from_config(cfg)
+    assert sc.config["track"]["pad"]["k"] == row[0] and sc.model.track.params.pad.k == row[0]
+    assert not sc.outputs.reports and sc.outputs.design == d
+    # Each job computes the same design: the scramble depends on the seed alone.
+    assert np.array_equal(design(tmem.load_config([*SOBOL, f"{SAMPLE_KEY}=7"])).samples(),
+                          d.samples())  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "override, key, says",
+    [
+        ("sensitivity.n_base=48", "sensitivity.n_base", "power of two"),
+        (f"{SAMPLE_KEY}=512", SAMPLE_KEY, "0..511"),
+        (f"{SAMPLE_KEY}=-1", SAMPLE_KEY, "0..511"),
+        ("+sensitivity.parameters={track.pad.kk:[1.0,2.0]}", "sensitivity.parameters.track.pad.kk",
+         "real number of the config"),
+        ("sensitivity.parameters={track.pad.k:[2e8,1e8]}", "sensitivity.parameters.track.pad.k",
+         "low < high"),
+        ("+sensitivity.parameters={track.pads:[1.0,2.0]}", "sensitivity.parameters.track.pads",
+         "real number of the config"),
+        ("+sensitivity.parameters={seed:[1.0,2.0]}", "sensitivity.parameters.seed", "real number"),
+        ("+sensitivity.parameters={hydra.job.num:[1.0,2.0]}",
+         "sensitivity.parameters.hydra.job.num", "real number"),
+    ],
+)  # fmt: skip
+def test_bad_designs_name_the_key(override, key, says):
+    cfg = tmem.load_config([*SOBOL, override])
+    with pytest.raises(ConfigError, match=says) as err:
+        Scenario.from_config(cfg)
+    assert str(err.value).startswith(f"{key}=")
+
+
+def test_a_sampled_value_out_of_a_keys_range_is_refused_by_that_key():
+    cfg = tmem.load_config([*SOBOL, "sensitivity.parameters={track.pad.k:[-2e6,-1e6]}"])
+    with pytest.raises(ConfigError, match="track.pad.k="):
+        Scenario.from_config(cfg)
+
+
+def test_a_parameter_set_to_null_is_not_varied():
+    over = "sensitivity.parameters={track.pad.c:null,track.mortar.c:null}"
+    d = design(tmem.load_config([*SOBOL, over]))
+    assert d.keys == ("track.pad.k", "track.mortar.k", "track.subgrade.k", "track.subgrade.c")
+    assert d.n_samples == 64 * 6

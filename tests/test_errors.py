@@ -81,6 +81,8 @@ def test_run_directory_of_another_config_is_refused(tmp_path):
     line = proc.stderr.strip()
     assert "holds results of a different config" in line and "hydra.run.dir" in line
     assert sorted(p.name for p in (tmp_path / "batches").iterdir()) == before
+    # Another thread count gives the same rows: a resume may change it.
+    assert run([*tiny, "solver.threads=1"], tmp_path).returncode == 0
 
 
 def test_hydra_flags_are_not_taken_for_overrides(tmp_path):

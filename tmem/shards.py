@@ -25,6 +25,7 @@ from tmem.store import (
     atomic_write,
     read_config,
     read_point,
+    without,
 )
 
 #: Config keys in which the shards of one study differ.
@@ -32,8 +33,7 @@ SHARD_KEYS = (*RESUME_FREE, "n_realisations", "first_realisation", "record")
 
 
 def _study(config: dict) -> dict:
-    full = {**LATER_KEYS, **config}
-    return {k: v for k, v in full.items() if k not in SHARD_KEYS}
+    return without({**LATER_KEYS, **config}, SHARD_KEYS)
 
 
 def _copy(src: Path, dst: Path) -> None:

@@ -35,8 +35,9 @@ import yaml
 from tmem.errors import TmemError, TmemWarning
 from tmem.result import CARBODY, LAYERS, SERIES
 
-#: Keys that may differ between a run and its resume (they do not change the rows).
-RESUME_FREE = ("hydra", "statistics", "frames")
+#: Keys that may differ between a run and its resume (they do not change the rows; a
+#: dotted key is nested): the thread count gives the same bits (tests/test_batched.py).
+RESUME_FREE = ("hydra", "statistics", "frames", "solver.threads")
 #: Keys added to the config after runs were stored, with the value those runs had.
 LATER_KEYS = {"first_realisation": 0, "sensitivity": None}
 #: What a recording draws around the records, written once per run under ``records/``.
@@ -83,7 +84,7 @@ class Store:
             folder.mkdir(parents=True, exist_ok=True)
         for folder in (store.dir, store.batches, store.records):
             remove_temporaries(folder)
-        text = _yaml(_without(config, ("hydra",)))
+        text = _yaml(without(config, ("hydra",)))
         atomic_write(store.dir / "config.yaml", lambda p: p.write_text(text))
         point_text = _yaml(store.point)
         atomic_write(store.dir / "point.yaml", lambda p: p.write_text(point_text))
@@ -242,8 +243,8 @@ def check_compatible(run_dir: Path, config: dict) -> None:
     run_dir = Path(run_dir)
     if (run_dir / "config.yaml").exists() and any((run_dir / "batches").glob("batch_*.parquet")):
         stored = _load_yaml(run_dir / "config.yaml")
-        if not isinstance(stored, dict) or _without({**LATER_KEYS, **stored}, RESUME_FREE) != (
-            _without(config, RESUME_FREE)
+        if not isinstance(stored, dict) or without({**LATER_KEYS, **stored}, RESUME_FREE) != (
+            without(config, RESUME_FREE)
         ):
             raise TmemError(
                 f"{run_dir}: holds results of a different config; "
@@ -317,8 +318,16 @@ def _literal(node):
     return node.replace("${", "\\${") if isinstance(node, str) else node
 
 
-def _without(config: dict, keys) -> dict:
-    return {k: v for k, v in config.items() if k not in keys}
+def without(config: dict, keys) -> dict:
+    """``config`` (plain data) less ``keys``; a dotted key names a nested one."""
+    out = dict(config)
+    for key in keys:
+        head, _, rest = key.partition(".")
+        if not rest:
+            out.pop(head, None)
+        elif isinstance(out.get(head), dict):
+            out[head] = without(out[head], [rest])
+    return out
 
 
 def _yaml(data: dict) -> str:

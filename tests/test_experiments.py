@@ -5,6 +5,8 @@ import sys
 from pathlib import Path
 
 import pandas as pd
+import pytest
+import yaml
 from test_study import TINY
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -43,3 +45,70 @@ def test_validation_wang_command_runs(tmp_path):
     wang = table.iloc[0]
     assert wang["force_1_range_kN"] < 1e-6 * wang["force_1_static_kN"]
     assert (tmp_path / "rail_profile.png").stat().st_size > 0
+
+
+def test_sensitivity_command_runs_resumes_and_reports(tmp_path):
+    """``python -m tmem.sensitivity`` with tiny settings: two parameters (the others set to
+    null), N = 2, so 8 samples; the analysis; a rerun that has nothing left to compute."""
+    drop = ",".join(f"track.{k}:null" for k in ("pad.c", "mortar.k", "mortar.c", "subgrade.c"))
+    command = [sys.executable, "-m", "tmem.sensitivity", f"sensitivity.parameters={{{drop}}}",
+               "sensitivity.n_base=2", "n_realisations=2", *TINY,
+               f"hydra.sweep.dir={tmp_path}"]  # fmt: skip
+    proc = subprocess.run(command, capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    samples = pd.read_csv(tmp_path / "samples.csv")
+    idx = pd.read_csv(tmp_path / "sensitivity.csv")
+    assert list(samples["sample"]) == list(range(8)) and (samples["n"] == 2).all()
+    assert sorted(idx["parameter"].unique()) == ["track.pad.k", "track.subgrade.k"]
+    assert len(idx) == 6 and (tmp_path / "figures" / "sensitivity.png").stat().st_size > 0
+    assert "# tmem sensitivity report" in (tmp_path / "report.md").read_text()
+    # Each job ran at its sample's values, and wrote no report of its own.
+    job = yaml.safe_load((tmp_path / "5" / "config.yaml").read_text())
+    assert job["track"]["pad"]["k"] == samples.loc[5, "track.pad.k"]
+    assert job["track"]["subgrade"]["k"] == samples.loc[5, "track.subgrade.k"]
+    assert job["track"]["pad"]["c"] == 50e3 and not (tmp_path / "5" / "report.md").exists()
+    again = subprocess.run(command, capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert again.returncode == 0 and again.stderr.count("2/2 [") >= 8
+    assert pd.read_csv(tmp_path / "sensitivity.csv").equals(idx)
+    compare = [sys.executable, str(ROOT / "experiments/sensitivity/compare.py"), "--runs",
+               str(tmp_path), "--out", str(tmp_path / "out")]  # fmt: skip
+    proc = subprocess.run(compare, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    ranking = pd.read_csv(tmp_path / "out" / "ranking.csv")
+    assert set(ranking["symbol"]) == {"k1", "k3"} and ranking["oat_change"].notna().any()
+
+
+def test_speed_command_runs(tmp_path):
+    command = [sys.executable, str(ROOT / "experiments/speed/run.py"), "--n", "3", "--speeds",
+               "200,300", "--runs", str(tmp_path / "runs"), "--out", str(tmp_path), *TINY,
+               "record=[]"]  # fmt: skip
+    proc = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    table = pd.read_csv(tmp_path / "speed.csv")
+    assert sorted(table["speed_kmh"].unique()) == [200, 300] and (table["n"] == 3).all()
+    # The critical speed is the default track's (about 1,171 km/h; tests/test_dispersion).
+    ratio = table.groupby("speed_kmh")["speed_over_critical"].first()
+    assert 1100 < 200 / ratio[200] < 1250 and ratio[300] == pytest.approx(1.5 * ratio[200])
+    assert (tmp_path / "speed.png").stat().st_size > 0 and "critical speed" in proc.stdout
+
+
+def test_table_7_1_command_runs(tmp_path):
+    command = [sys.executable, str(ROOT / "experiments/table_7_1/run.py"), "--n", "4",
+               "--variants", "default,point_rule", "--runs", str(tmp_path / "runs"), "--out",
+               str(tmp_path), *TINY]  # fmt: skip
+    proc = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    table = pd.read_csv(tmp_path / "variants.csv")
+    assert len(table) == 2 * 5 and (table["n"] == 4).all()
+    assert ((table["rate_low"] <= table["rate"]) & (table["rate"] <= table["rate_high"])).all()
+    # The point rule moves the variance of the long waves, not of the ones under 10 m.
+    rec = pd.read_csv(tmp_path / "record_length.csv").set_index(["record_m", "rule"])
+    assert (
+        rec.loc[(256.0, "point"), "var_total_mm2"]
+        < 0.7 * rec.loc[(256.0, "integral"), "var_total_mm2"]
+    )
+    ratio = (
+        rec.loc[(256.0, "point"), "var_2_10m_mm2"] / rec.loc[(256.0, "integral"), "var_2_10m_mm2"]
+    )
+    assert abs(ratio - 1) < 1e-3
+    assert (tmp_path / "table_7_1.png").stat().st_size > 0

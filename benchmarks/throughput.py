@@ -22,7 +22,7 @@ import taichi as ti
 
 import tmem
 from tmem.scenario import Scenario
-from tmem.solve.batched import CPU_CHUNK, BatchedEngine
+from tmem.solve.batched import CPU_CHUNK, STEPS_PER_LAUNCH, BatchedEngine
 from tmem.solve.plan import Plan
 from tmem.solve.reference import ReferenceEngine
 
@@ -35,13 +35,16 @@ class FloorEngine(BatchedEngine):
     right-hand side and one banded solve per step, on the engine's own data."""
 
     @ti.kernel
-    def floor_step(self, q: ti.i32, n_blocks: ti.i32):
+    def floor_steps(self, first: ti.i32, count: ti.i32, n_blocks: ti.i32):
+        """Steps ``first .. first + count - 1`` of products and solve, launched like
+        :meth:`BatchedEngine._advance`."""
         ti.loop_config(parallelize=ti.static(self.threads))
         for task in range(n_blocks * CPU_CHUNK):
             if task % CPU_CHUNK != 0:
                 continue
             b = task // CPU_CHUNK
-            self.track_solve(b, q)
+            for k in range(count):
+                self.track_solve(b, self.step_phase[first + k - 1])
 
 
 #: The meshes timed: today's default (graded), the uniform mesh it replaced, and the
@@ -91,10 +94,10 @@ def time_batched(model, plan, window, sc, batch, threads, precision, lanes, full
     run_s = time.perf_counter() - t0
     steps = eng.plan.n_steps
     # Floor: the same number of steps of products + banded solve only.
-    eng.floor_step(1, eng.n_blocks)
+    eng.floor_steps(1, 1, eng.n_blocks)
     t0 = time.perf_counter()
-    for n in range(1, steps + 1):
-        eng.floor_step(n % plan.n_phases, eng.n_blocks)
+    for first in range(1, steps + 1, STEPS_PER_LAUNCH):
+        eng.floor_steps(first, min(STEPS_PER_LAUNCH, steps + 1 - first), eng.n_blocks)
     ti.sync()
     floor_s = time.perf_counter() - t0
     per_step = run_s / steps

@@ -38,6 +38,8 @@ from tmem.solve.plan import NEWMARK_BETA, Plan
 from tmem.solve.runtime import init_taichi
 
 CPU_CHUNK = 512
+#: Steps per kernel launch (bounds the wait for a KeyboardInterrupt to about a second).
+STEPS_PER_LAUNCH = 1024
 #: The numpy code's interpolation and Newton stop, compiled into the kernels.
 catmull_rom_ti = ti.func(catmull_rom)
 newton_change_ti = ti.func(newton_change)
@@ -199,7 +201,7 @@ class BatchedEngine:
         if not same or model.n_wheels != self.nw or model.track.n_dof != self.n:
             raise ValueError("the model differs from the engine's in shape or contact law")
         self.model, self.Z0, self.F0 = model, pre["Z0"], pre["F0"]
-        for name, a in arrays.items():
+        for name, a in {**arrays, **self._schedule()}.items():
             getattr(self, name).from_numpy(a)
 
     def _arrays(self, matrices: dict) -> dict:
@@ -271,9 +273,34 @@ class BatchedEngine:
         if self.profile_grid is not None:
             self.prof_x0, self.prof_dx, self.prof_n = self.profile_grid
             self.profile_z = new(real, (self.batch_size, self.prof_n))
+        # The plan, per step (SCHEDULE): phase, wheel position, ramp weight, index among
+        # the recorded steps and among the frames (-1: not recorded, not a frame).
+        schedule = self._schedule()
+        for name, a in schedule.items():
+            setattr(self, name, new(ti.f64 if a.dtype.kind == "f" else ti.i32, len(a)))
         self._tree = builder.finalize()
-        for name, a in arrays.items():
+        for name, a in {**arrays, **schedule}.items():
             getattr(self, name).from_numpy(a)
+
+    def _schedule(self) -> dict:
+        """The per-step arrays of the plan that the kernel reads (steps 1..n_steps):
+        ``step_phase`` q, ``step_xs`` the ground position of the wheels of ``r = 0`` (m),
+        ``step_ramp`` the irregularity ramp weight, ``step_record`` the step's index among
+        the recorded steps and ``step_frame`` among the frames (-1 where none)."""
+        plan = self.plan
+        steps = np.arange(1, plan.n_steps + 1)
+        t = plan.time(steps)
+        recorded = plan.recorded(steps)
+        record = np.where(recorded, np.cumsum(recorded) - 1, -1)
+        frame_of = np.full(max(int(recorded.sum()), 1), -1)
+        frame_of[self.frame_steps] = np.arange(len(self.frame_steps))
+        return {
+            "step_phase": (steps % plan.n_phases).astype(np.int32),
+            "step_xs": float(self.model.track.x_start) + plan.speed * t,
+            "step_ramp": np.asarray(plan.ramp_weight(t), dtype=np.float64),
+            "step_record": record.astype(np.int32),
+            "step_frame": np.where(recorded, frame_of[np.maximum(record, 0)], -1).astype(np.int32),
+        }
 
     def close(self) -> None:
         """Free the engine's fields (it cannot run after this)."""
@@ -348,14 +375,16 @@ class BatchedEngine:
         wheels' compression without contact forces, unpacked per realisation."""
         L = ti.static(self.lanes)
         nu = ti.static(self.nu)
-        for k in ti.static(range(nu)):
+        # The vehicle's loops are not unrolled (unlike the track's): unrolled, they are
+        # most of the kernel's code, and Taichi's compile time grows with its square.
+        for k in range(nu):
             acc = ti.Vector.zero(self.real, L) + self.g_veh[k]
-            for m in ti.static(range(nu)):
+            for m in range(nu):
                 acc += self.m_veh[k, m] * self.p_veh[b, m] + self.c_veh[k, m] * self.s_veh[b, m]
             self.rhs_veh[b, k] = acc
-        for k in ti.static(range(nu)):
+        for k in range(nu):
             acc = ti.Vector.zero(self.real, L)
-            for m in ti.static(range(nu)):
+            for m in range(nu):
                 acc += self.a_veh_inv[k, m] * self.rhs_veh[b, m]
             self.z_star_veh[b, k] = acc
         for j in ti.static(range(self.nw)):
@@ -477,7 +506,7 @@ class BatchedEngine:
         a1 = ti.static(self.plan.a1)
         a2 = ti.static(1.0 / (NEWMARK_BETA * self.plan.dt))
         cp = ti.static(2.0 * self.plan.a0 + self.plan.a1 / (NEWMARK_BETA * self.plan.dt))
-        for k in ti.static(range(self.nu)):
+        for k in range(self.nu):
             zn = self.z_star_veh[b, k]
             for j in ti.static(range(self.nw)):
                 zn -= self.y_veh[k, j] * self.force[b, j]
@@ -492,7 +521,7 @@ class BatchedEngine:
         """Car-body acceleration (m/s^2) of block ``b`` from its equation of motion."""
         body = ti.static(self.body)
         acc = ti.Vector.zero(self.real, ti.static(self.lanes)) + self.g_veh[body]
-        for m in ti.static(range(self.nu)):
+        for m in range(self.nu):
             acc -= self.c_veh[body, m] * self.v_veh[b, m] + self.k_veh[body, m] * self.u_veh[b, m]
         return acc / self.m_veh[body, body]
 
@@ -540,23 +569,35 @@ class BatchedEngine:
                         self.series[s, rec_i, WHEEL, j] = self.u_veh[b, w][l] + self.z0_veh[w]
                         self.series[s, rec_i, IRREGULARITY, j] = self.z_wheel[b, j][l]
 
-    @ti.kernel
-    def _step(
-        self,
-        q: ti.i32,
-        xs: ti.f64,
-        wramp: ti.f64,
-        rec: ti.i32,
-        rec_i: ti.i32,
-        frame_i: ti.i32,
-        n_slots: ti.i32,
-        n_blocks: ti.i32,
-    ):
-        """One Newmark step to phase ``q`` (wheels of ``r = 0`` at ground ``xs``, ramp
-        weight ``wramp``); ``rec``: the step is recorded, as step ``rec_i`` (and as layer
-        frame ``frame_i`` if it is not negative)."""
+    @ti.func
+    def step(self, b, n, n_slots):
+        """Newmark step ``n`` (1-based; to phase ``step_phase[n - 1]``) of block ``b``: the
+        track and vehicle solves without contact forces, the contact Newton of each lane,
+        the Newmark update, and on a step of the window its reductions and records."""
         L = ti.static(self.lanes)
         nw = ti.static(self.nw)
+        q = self.step_phase[n - 1]
+        rec_i = self.step_record[n - 1]
+        rec = rec_i >= 0
+        self.track_solve(b, q)
+        if ti.static(nw > 0):
+            self.vehicle_solve(b)
+            for l in range(L):
+                self.contact_newton(b * L + l, q, self.step_xs[n - 1], self.step_ramp[n - 1])
+            self.gather_forces(b)
+        self.newmark_track(b, q, rec)
+        if ti.static(nw > 0):
+            self.newmark_vehicle(b)
+            if rec:
+                self.reduce_wheels(b)
+        if rec:
+            self.record_series(b, rec_i, n_slots, self.step_frame[n - 1])
+
+    @ti.kernel
+    def _advance(self, first: ti.i32, count: ti.i32, n_slots: ti.i32, n_blocks: ti.i32):
+        """Steps ``first .. first + count - 1`` of every block: the blocks are the parallel
+        loop, and each block runs its steps in order (a kernel launch costs 0.1-0.3 ms
+        here, as much as a block's step, so one launch serves many steps)."""
         ti.loop_config(parallelize=ti.static(self.threads))
         for task in range(n_blocks * CPU_CHUNK):
             # Taichi's CPU scheduler hands out >= 512 iterations per task: one block per
@@ -564,26 +605,8 @@ class BatchedEngine:
             if task % CPU_CHUNK != 0:
                 continue
             b = task // CPU_CHUNK
-            self.track_solve(b, q)
-            if ti.static(nw > 0):
-                self.vehicle_solve(b)
-        if ti.static(nw > 0):
-            for r in range(n_blocks * L):  # one realisation per iteration
-                self.contact_newton(r, q, xs, wramp)
-        ti.loop_config(parallelize=ti.static(self.threads))
-        for task in range(n_blocks * CPU_CHUNK):
-            if task % CPU_CHUNK != 0:
-                continue
-            b = task // CPU_CHUNK
-            if ti.static(nw > 0):
-                self.gather_forces(b)
-            self.newmark_track(b, q, rec)
-            if ti.static(nw > 0):
-                self.newmark_vehicle(b)
-                if rec:
-                    self.reduce_wheels(b)
-            if rec:
-                self.record_series(b, rec_i, n_slots, frame_i)
+            for k in range(count):
+                self.step(b, first + k, n_slots)
 
     # -- driver -------------------------------------------------------------------------
     def _reset(self):
@@ -628,27 +651,12 @@ class BatchedEngine:
             self.rec_lane[s] = pos % self.lanes
         self._reset()
         plan = self.plan
-        steps = np.arange(1, plan.n_steps + 1)
-        recorded = plan.recorded(steps)
-        x_start = float(self.model.track.x_start)
-        frame_of = {int(i): k for k, i in enumerate(self.frame_steps)}
-        rec_i = 0
-        for n, rec in zip(steps, recorded):
-            t = float(plan.time(n))
-            self._step(
-                plan.phase(n),
-                x_start + plan.speed * t,
-                float(plan.ramp_weight(t)),
-                int(rec),
-                rec_i,
-                frame_of.get(rec_i, -1) if rec else -1,
-                len(slots),
-                self.n_blocks,
-            )
-            rec_i += int(rec)
+        for first in range(1, plan.n_steps + 1, STEPS_PER_LAUNCH):
+            count = min(STEPS_PER_LAUNCH, plan.n_steps + 1 - first)
+            self._advance(first, count, len(slots), self.n_blocks)
         if self.failed.to_numpy().any():
             raise ConvergenceError(f"Newton did not converge in {self.max_iter} iterations")
-        return self._collect(realisations, slots, steps[recorded])
+        return self._collect(realisations, slots, plan.recorded_steps)
 
     def _collect(self, realisations, slots, rec_steps) -> BatchOutput:
         L = self.lanes

@@ -14,7 +14,7 @@ import tmem
 from tmem.errors import TmemError, TmemWarning
 from tmem.grid import grid_point, stream_seed
 from tmem.scenario import Scenario
-from tmem.study import BatchPlan, run_study, write_outputs
+from tmem.study import BatchPlan, BatchRunner, run_study, write_outputs
 
 TINY = [
     "simulation.lead_in=0.5",
@@ -123,6 +123,14 @@ def test_batch_plan_is_lazy():
     plan = BatchPlan(10**12, 64)  # nothing is built for the batches not asked for
     assert plan.n_batches == 15625000000 and plan.batch(3) == list(range(192, 256))
     assert BatchPlan(10, 4).batch(2) == [8, 9] and BatchPlan(10, 4).count({0, 2}) == 6
+
+
+def test_engine_is_no_larger_than_the_study():
+    # 3 realisations in batches of 64: an engine of 64 would integrate 61 idle lanes.
+    small = Scenario.from_config(tmem.load_config(["n_realisations=3", "solver.batch_size=64"]))
+    large = Scenario.from_config(tmem.load_config(["n_realisations=100", "solver.batch_size=64"]))
+    assert BatchRunner(small).batch_size == 3 and BatchRunner(large).batch_size == 64
+    assert BatchRunner(small, batch_size=8).batch_size == 8
 
 
 def experiment(*args, timeout=600):

@@ -124,7 +124,9 @@ class BatchRunner:
     def __init__(self, scenario: Scenario, batch_size: int | None = None, seed: int | None = None):
         self.scenario = scenario
         self.seed = scenario.stream({}) if seed is None else int(seed)
-        self.batch_size = int(batch_size or scenario.solver.batch_size)
+        # An engine no larger than the study: 16 realisations need not integrate 64 lanes.
+        n = max(scenario.n_realisations, 1)
+        self.batch_size = int(batch_size or min(scenario.solver.batch_size, n))
         self.record = list(scenario.record)
         self.engine = None  # the reference engine (the batched one: batched_engine)
 

@@ -273,7 +273,7 @@ class BatchedEngine:
         if self.profile_grid is not None:
             self.prof_x0, self.prof_dx, self.prof_n = self.profile_grid
             self.profile_z = new(real, (self.batch_size, self.prof_n))
-        # The plan, per step (SCHEDULE): phase, wheel position, ramp weight, index among
+        # The plan, per step (see _schedule): phase, wheel position, ramp weight, index among
         # the recorded steps and among the frames (-1: not recorded, not a frame).
         schedule = self._schedule()
         for name, a in schedule.items():

@@ -56,21 +56,25 @@ class Section:
         """Shear stiffness ``kappa G A`` (N); 0 for Euler-Bernoulli (no shear strain)."""
         return 0.0 if self.euler_bernoulli else self.kappa * self.G * self.area
 
-    def omega(self, le: float) -> float:
-        """Shear parameter ``Om = 12 E I / (kappa G A le^2)``; 0 for Euler-Bernoulli."""
+    def omega(self, le):
+        """Shear parameter ``Om = 12 E I / (kappa G A le^2)`` for element length ``le`` (m;
+        a number or an array); 0 for Euler-Bernoulli."""
         if self.euler_bernoulli:
             return 0.0
         return 12.0 * self.ei / (self.kga * le * le)
 
 
-def shape_functions(xi, le: float, om: float):
-    """IIE shape functions at local coordinates ``xi``.
+def shape_functions(xi, le, om):
+    """IIE shape functions at local coordinates ``xi``, in elements of length ``le`` (m)
+    with shear parameter ``om``: numbers, or arrays of ``xi``'s length (one element per
+    point).
 
     Returns ``(Ny, Np, dNy, dNp)``, each of shape ``(len(xi), 4)``: deflection and rotation
     interpolation and their derivatives with respect to ``r`` (1/m).
     """
     xi = np.atleast_1d(np.asarray(xi, dtype=float))
-    s = 1.0 / (1.0 + om)
+    per_point = np.asarray(le, dtype=float)[..., None]  # le as a column, for the stacks
+    s = (1.0 / (1.0 + np.asarray(om, dtype=float)))[..., None]
     x2 = xi * xi
     x3 = x2 * xi
     ny = np.stack(
@@ -101,7 +105,7 @@ def shape_functions(xi, le: float, om: float):
             ],
             axis=1,
         )
-        / le
+        / per_point
     )
     dnp = (
         np.stack(
@@ -113,7 +117,7 @@ def shape_functions(xi, le: float, om: float):
             ],
             axis=1,
         )
-        / le
+        / per_point
     )
     return s * ny, s * npsi, s * dny, s * dnp
 

@@ -195,21 +195,23 @@ class Track:
                 c[ix] += w * (-2.0 * V * lm.gyro)
                 k[ix] += w * (lm.stiffness - V * V * lm.convective)
             for upper, lower, support in supports:
-                d, dd = self._relative(upper, lower, xi, le)
+                d, dd = (a[0] for a in self._relative(upper, lower, xi, le))
                 c += ((w * support.c) * d)[:, None] * d
                 k += w * ((support.k * d)[:, None] * d - ((support.c * V) * d)[:, None] * dd)
         return m, c, k
 
-    def _relative(self, upper: int, lower: int | None, xi: float, le: float):
-        """Relative deflection ``D = N_upper - N_lower`` and ``D'`` as 12-vectors at ``xi``."""
+    def _relative(self, upper: int, lower: int | None, xi, le):
+        """Relative deflection ``D = N_upper - N_lower`` and ``D'`` as 12-vectors
+        ``[len(xi), 12]`` at local coordinates ``xi`` of elements of length ``le`` (m; a
+        number, or one per point)."""
         sections = self.params.sections
         ny, _, dny, _ = shape_functions(xi, le, sections[upper].omega(le))
-        d = _deflection_vector(upper, ny[0])
-        dd = _deflection_vector(upper, dny[0])
+        d = _deflection_vector(upper, ny)
+        dd = _deflection_vector(upper, dny)
         if lower is not None:
             ny, _, dny, _ = shape_functions(xi, le, sections[lower].omega(le))
-            d -= _deflection_vector(lower, ny[0])
-            dd -= _deflection_vector(lower, dny[0])
+            d -= _deflection_vector(lower, ny)
+            dd -= _deflection_vector(lower, dny)
         return d, dd
 
     def _assemble_constant(self):
@@ -253,13 +255,10 @@ class Track:
         if len(np.unique(e)) != len(e):
             raise ValueError("more than one pad in an element: element_length > spacing")
         pad, V = self.params.pad, self.speed
-        c = np.zeros((len(r), 12, 12))
-        k = np.zeros((len(r), 12, 12))
-        for i, (element, ri) in enumerate(zip(e, r)):
-            le = self.lengths[element]
-            d, dd = self._relative(0, 1, (ri - self.nodes[element]) / le, le)
-            c[i] = (pad.c * d)[:, None] * d
-            k[i] = (pad.k * d)[:, None] * d - ((pad.c * V) * d)[:, None] * dd
+        le = self.lengths[e]
+        d, dd = self._relative(0, 1, (r - self.nodes[e]) / le, le)
+        c = (pad.c * d)[:, :, None] * d[:, None, :]
+        k = (pad.k * d)[:, :, None] * d[:, None, :] - ((pad.c * V) * d)[:, :, None] * dd[:, None, :]
         return e, c, k
 
     def pad_matrices(self, t: float):

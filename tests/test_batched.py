@@ -161,17 +161,22 @@ def test_realisation_is_bit_identical_in_any_batch():
     profs = Scenario.from_config(cfg).profiles(0, range(64))
     grid = profs[0].grid
 
-    def metrics(batch, realisations, threads):
-        eng = BatchedEngine(
+    def engine(batch, threads):
+        return BatchedEngine(
             model, plan, batch_size=batch, lanes=lanes, threads=threads, profile_grid=grid
         )
+
+    def metrics(eng, realisations):
         out = eng.run(realisations, [profs[i] for i in realisations])
         return dict(zip(realisations, out.metrics))
 
-    alone = metrics(2, [5, 9], 1)[5]  # one block, one thread
-    seven = metrics(7, [0, 1, 2, 3, 4, 5, 6], 2)  # one block, two threads
-    full = metrics(64, list(range(64))[::-1], 2)  # reversed: another lane and block
-    full1 = metrics(64, list(range(64)), 1)
+    serial = engine(7, 1)  # three engines: each compiles its kernels (~40 s)
+    alone = metrics(serial, [5, 9])[5]  # one block, one thread
+    seven = metrics(engine(7, 2), [0, 1, 2, 3, 4, 5, 6])  # one block, two threads
+    full = metrics(engine(64, 2), list(range(64))[::-1])  # reversed: another lane and block
+    full1 = {}  # all 64 again, seven at a time on one thread
+    for first in range(0, 64, 7):
+        full1.update(metrics(serial, list(range(first, min(first + 7, 64)))))
     assert alone == seven[5] == full[5] == full1[5]  # exact float equality
     assert all(full[i] == full1[i] for i in range(64))
     assert len({m["contact_force_max"] for m in full.values()}) == 64  # they do differ

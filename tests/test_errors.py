@@ -3,10 +3,12 @@ status 2, no traceback, and the run directory left as it was."""
 
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import pytest
 
+from tmem import experiment
 from tmem.config import validated
 from tmem.store import read_config
 
@@ -58,16 +60,39 @@ def run(args, tmp_path):
     )  # fmt: skip
 
 
-@pytest.mark.parametrize("args, key, valid", CASES, ids=[" ".join(c[0]) for c in CASES])
-def test_bad_input_gives_one_line(args, key, valid, tmp_path):
-    proc = run(args, tmp_path)
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1, proc.stderr
+def check_one_line(code, stderr, key, valid):
+    """The refusal of a bad input: exit status 2 and one line naming key and range."""
+    assert code == 2, stderr
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1, stderr
     assert lines[0].startswith("tmem: error: ")
     assert key in lines[0] and valid in lines[0], lines[0]
-    assert "Traceback" not in proc.stderr + proc.stdout
+    assert "Traceback" not in stderr
+
+
+@pytest.mark.parametrize("args, key, valid", CASES, ids=[" ".join(c[0]) for c in CASES])
+def test_bad_input_gives_one_line(args, key, valid, tmp_path, capsys, monkeypatch):
+    """In this process (a command costs seconds of imports): every case is refused by
+    the check before Hydra starts a job, which would otherwise run here."""
+    monkeypatch.setattr(experiment, "main", lambda: pytest.fail("the check let it pass"))
+    monkeypatch.setattr(sys, "argv", list(sys.argv))
+    monkeypatch.setattr(warnings, "showwarning", warnings.showwarning)
+    with pytest.raises(SystemExit) as stop:
+        experiment.cli([*args, f"hydra.run.dir={tmp_path}", f"hydra.sweep.dir={tmp_path}"])
+    out = capsys.readouterr()
+    check_one_line(stop.value.code, out.err, key, valid)
+    assert "Traceback" not in out.out
     # A refused run leaves the run directory as it found it (here: empty).
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("case", [0, 8, 21, len(CASES) - 1])
+def test_bad_input_on_the_command_line(case, tmp_path):
+    """The same refusals from the command line, for a sample of the cases."""
+    args, key, valid = CASES[case]
+    proc = run(args, tmp_path)
+    check_one_line(proc.returncode, proc.stderr, key, valid)
+    assert "Traceback" not in proc.stdout
     assert list(tmp_path.iterdir()) == []
 
 

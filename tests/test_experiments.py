@@ -10,6 +10,9 @@ import yaml
 from test_study import TINY
 
 ROOT = Path(__file__).resolve().parents[1]
+#: Each command builds and compiles its own engines (45-100 s apiece on 2 cores): with the
+#: studies' other long runs under ``pytest -m slow``, outside the Quickstart's ``pytest``.
+pytestmark = pytest.mark.slow
 
 
 def test_thesis_ch7_commands_run_and_resume(tmp_path):

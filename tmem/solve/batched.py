@@ -48,9 +48,11 @@ FORCE, RAIL, WHEEL, IRREGULARITY = (SERIES.index(name) for name in SERIES)
 #: The fields that hold a model's matrices (BatchedEngine.load refills them) ...
 MATRICES = ("lu", "m_cols", "m_vals", "c_cols", "c_vals", "g_track", "z0_track", "layer", "rail",
             "y_track", "compliance", "y_veh", "a_veh_inv", "m_veh", "c_veh", "k_veh", "g_veh",
-            "z0_veh", "delta0", "wheel", "r_wheel")  # fmt: skip
-#: ... and of those, the integer ones (indices).
+            "z0_veh", "delta0", "wheel", "r_wheel", "f0")  # fmt: skip
+#: ... and of those, the integer ones (indices) and those kept in float64 (the static wheel
+#: forces, where the contact Newton starts).
 INDICES = ("m_cols", "c_cols", "layer", "rail", "wheel")
+WIDE = ("f0",)
 BODY_ACC = CARBODY.index("carbody_acceleration")
 
 
@@ -181,7 +183,7 @@ class BatchedEngine:
             v, c = model.vehicle, model.contact
             host.update(g_veh=bf0[n:], delta0=model.compression(Z0, np.zeros(nw)), m_veh=v.M,
                         c_veh=v.C, k_veh=v.K, z0_veh=Z0[n:], wheel=v.wheel_dofs,
-                        r_wheel=model.wheel_positions)  # fmt: skip
+                        r_wheel=model.wheel_positions, f0=F0)  # fmt: skip
             statics.update(body=v.carbody_dof, carbody_dofs=(v.carbody_dof, v.carbody_pitch_dof),
                            hertz_G=float(getattr(c, "G", 0.0)),
                            linear_kc=float(getattr(c, "kc", 0.0)))  # fmt: skip
@@ -205,9 +207,11 @@ class BatchedEngine:
             getattr(self, name).from_numpy(a)
 
     def _arrays(self, matrices: dict) -> dict:
-        """The matrix fields' arrays in the engine's precision (indices as int32)."""
+        """The matrix fields' arrays in the engine's precision (indices as int32, WIDE as
+        float64)."""
         npr = np.float32 if self.precision == "f32" else np.float64
-        return {name: np.asarray(matrices[name]).astype(np.int32 if name in INDICES else npr)
+        kind = {**dict.fromkeys(INDICES, np.int32), **dict.fromkeys(WIDE, np.float64)}
+        return {name: np.asarray(matrices[name]).astype(kind.get(name, npr))
                 for name in MATRICES if name in matrices}  # fmt: skip
 
     def _allocate(self, pre: dict):
@@ -250,8 +254,9 @@ class BatchedEngine:
         # static loads g_q, Z0; Y = A^-1 B of track (per phase) and vehicle, G_q = B^T Y
         # (m/N), the vehicle's matrices. load() refills them for another model.
         arrays = self._arrays(pre["matrices"])
+        dtypes = {**dict.fromkeys(INDICES, ti.i32), **dict.fromkeys(WIDE, ti.f64)}
         for name, a in arrays.items():
-            setattr(self, name, new(ti.i32 if name in INDICES else real, a.shape))
+            setattr(self, name, new(dtypes.get(name, real), a.shape))
         # SPEC 7 reductions per lane.
         self.layer_min = new(vec, (nb, len(LAYERS)))
         self.force_max = new(vec, (nb, nw))
@@ -609,31 +614,40 @@ class BatchedEngine:
                 self.step(b, first + k, n_slots)
 
     # -- driver -------------------------------------------------------------------------
+    @ti.kernel
     def _reset(self):
-        """Every lane at the static equilibrium, reductions cleared."""
-        nb, L = max(self.n_blocks, 2), self.lanes
-        npr = np.float32 if self.precision == "f32" else np.float64
-        n = self.n
-
-        def lanes(x):
-            return np.broadcast_to(np.asarray(x, npr)[None, :, None], (nb, len(x), L)).copy()
-
-        zero = np.zeros((nb, n, L), npr)
-        for f in (self.u, self.p_pred, self.s_pred, self.z_star):
-            f.from_numpy(zero)
-        if self.nw:
-            for f in (self.u_veh, self.p_veh, self.s_veh):
-                f.from_numpy(np.zeros((nb, self.nu, L), npr))
-            self.force.from_numpy(lanes(self.F0))
-            self.force_r.from_numpy(np.broadcast_to(self.F0, (nb * L, self.nw)).copy())
-            self.force_max.from_numpy(np.full((nb, self.nw, L), -np.inf, npr))
-            self.force_min.from_numpy(np.full((nb, self.nw, L), np.inf, npr))
-            self.unloaded.from_numpy(np.zeros((nb, self.nw, L), npr))
-            self.unloaded_any.from_numpy(np.zeros((nb, L), npr))
-        self.layer_min.from_numpy(np.full((nb, len(LAYERS), L), np.inf, npr))
-        self.acc_max.from_numpy(np.zeros((nb, L), npr))
-        self.acc_sq.from_numpy(np.zeros((nb, L), npr))
-        self.failed.fill(0)
+        """Every lane at the static equilibrium (u = 0, the wheels at the static forces
+        F0), reductions cleared (one kernel: a field's from_numpy compiles one of its own)."""
+        L = ti.static(self.lanes)
+        nb = ti.static(max(self.n_blocks, 2))
+        for b, i in ti.ndrange(nb, self.n):
+            zero = ti.Vector.zero(self.real, L)
+            self.u[b, i] = zero
+            self.p_pred[b, i] = zero
+            self.s_pred[b, i] = zero
+            self.z_star[b, i] = zero
+        if ti.static(self.nw > 0):
+            for b, k in ti.ndrange(nb, self.nu):
+                zero = ti.Vector.zero(self.real, L)
+                self.u_veh[b, k] = zero
+                self.p_veh[b, k] = zero
+                self.s_veh[b, k] = zero
+            for b, j in ti.ndrange(nb, self.nw):
+                zero = ti.Vector.zero(self.real, L)
+                self.force[b, j] = zero + ti.cast(self.f0[j], self.real)
+                self.force_max[b, j] = zero - ti.math.inf
+                self.force_min[b, j] = zero + ti.math.inf
+                self.unloaded[b, j] = zero
+            for r, j in ti.ndrange(nb * L, self.nw):
+                self.force_r[r, j] = self.f0[j]
+        for b, k in ti.ndrange(nb, len(LAYERS)):
+            self.layer_min[b, k] = ti.Vector.zero(self.real, L) + ti.math.inf
+        for b in range(nb):
+            zero = ti.Vector.zero(self.real, L)
+            self.unloaded_any[b] = zero
+            self.acc_max[b] = zero
+            self.acc_sq[b] = zero
+            self.failed[b] = 0
 
     def run(self, realisations, profiles) -> BatchOutput:
         """Integrate up to ``batch_size`` realisations (indices, and their profiles

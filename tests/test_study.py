@@ -212,13 +212,26 @@ TWO_POINTS = ["+sweep=subgrade", 'hydra.sweeper.params={track.subgrade.k:"20e6,6
               "n_realisations=3"]  # fmt: skip
 
 
+@pytest.fixture(scope="module")
+def basic_sweep(tmp_path_factory):
+    """The two-point sweep on Hydra's basic launcher, run once for the tests that read it
+    (each run compiles its engine: 30-40 s)."""
+    path = tmp_path_factory.mktemp("sweep")
+    proc = experiment(*TWO_POINTS, "hydra/launcher=basic", f"hydra.sweep.dir={path}")
+    assert proc.returncode == 0, proc.stderr
+    return path
+
+
 @pytest.mark.parametrize(
     "launcher",
     ["basic", *(pytest.param(n, marks=pytest.mark.slow) for n in ("joblib", "submitit_local"))],
 )
-def test_two_point_sweep_runs_one_study_per_point(tmp_path, launcher):
-    proc = experiment(*TWO_POINTS, f"hydra/launcher={launcher}", f"hydra.sweep.dir={tmp_path}")
-    assert proc.returncode == 0, proc.stderr
+def test_two_point_sweep_runs_one_study_per_point(tmp_path, launcher, request):
+    if launcher == "basic":
+        tmp_path = request.getfixturevalue("basic_sweep")
+    else:
+        proc = experiment(*TWO_POINTS, f"hydra/launcher={launcher}", f"hydra.sweep.dir={tmp_path}")
+        assert proc.returncode == 0, proc.stderr
     soft, stiff = (pd.read_parquet(tmp_path / j / "realisations.parquet") for j in ("0", "1"))
     assert len(soft) == len(stiff) == 3
     assert (soft["track.subgrade.k"] == 20e6).all() and (stiff["track.subgrade.k"] == 60e6).all()
@@ -239,8 +252,8 @@ def test_two_point_sweep_runs_one_study_per_point(tmp_path, launcher):
     assert "sweep/base_displacement_max/all" in rrd_entities(tmp_path / "sweep.rrd")
 
 
-def test_summarise_rebuilds_the_sweep_table_from_the_stores(tmp_path):
-    assert experiment(*TWO_POINTS, f"hydra.sweep.dir={tmp_path}").returncode == 0
+def test_summarise_rebuilds_the_sweep_table_from_the_stores(basic_sweep):
+    tmp_path = basic_sweep
     before = pd.read_parquet(tmp_path / "sweep.parquet")
     # The same command again resumes every job (nothing left to compute).
     mtime = (tmp_path / "1" / "batches" / "batch_00000.parquet").stat().st_mtime_ns

@@ -72,12 +72,13 @@ def batched_engine(scenario: Scenario, n: int, record, profile):
     """A :class:`~tmem.solve.batched.BatchedEngine` of ``scenario`` for ``n`` realisations
     at a time (at most ``solver.batch_size``) on the sample grid of ``profile`` (None:
     smooth): the last one built, holding this scenario's model, if it has the same shape
-    and settings. Valid until the next call (which may hand it to another scenario)."""
+    and settings (it may record other realisations, as many). Valid until the next call
+    (which may hand it to another scenario)."""
     from tmem.solve.batched import BatchedEngine
 
     s = scenario.solver
     settings = dict(
-        batch_size=min(s.batch_size, n),
+        batch_size=-(-min(s.batch_size, n) // s.lanes) * s.lanes,  # whole blocks, as built
         lanes=s.lanes,
         threads=s.threads or None,
         arch=s.arch,
@@ -88,12 +89,14 @@ def batched_engine(scenario: Scenario, n: int, record, profile):
         frames=scenario.frames,
         profile_grid=None if profile is None else profile.grid,
     )
-    key = (scenario.plan, tuple(settings.items()))
+    # The engine serves any realisations to record, as many as it was built with.
+    key = (scenario.plan, tuple({**settings, "record": len(settings["record"])}.items()))
     engine = _LAST_ENGINE.get(key)
     if engine is not None:
         try:
             if engine.model is not scenario.model:
                 engine.load(scenario.model)
+            engine.set_record(settings["record"])
             return engine
         except ValueError:
             pass

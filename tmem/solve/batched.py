@@ -206,6 +206,16 @@ class BatchedEngine:
         for name, a in {**arrays, **self._schedule()}.items():
             getattr(self, name).from_numpy(a)
 
+    def set_record(self, record) -> None:
+        """Keep the time series of the realisations ``record`` from the next run on, as
+        many as this engine was built with (its series fields hold that many)."""
+        record = sorted(set(int(r) for r in record))
+        if len(record) != len(self.record):
+            raise ValueError(
+                f"the engine records {len(self.record)} realisations, not {len(record)}"
+            )
+        self.record = record
+
     def _arrays(self, matrices: dict) -> dict:
         """The matrix fields' arrays in the engine's precision (indices as int32, WIDE as
         float64)."""
@@ -640,7 +650,7 @@ class BatchedEngine:
                 self.unloaded[b, j] = zero
             for r, j in ti.ndrange(nb * L, self.nw):
                 self.force_r[r, j] = self.f0[j]
-        for b, k in ti.ndrange(nb, len(LAYERS)):
+        for b, k in ti.ndrange(nb, ti.static(len(LAYERS))):
             self.layer_min[b, k] = ti.Vector.zero(self.real, L) + ti.math.inf
         for b in range(nb):
             zero = ti.Vector.zero(self.real, L)

@@ -368,6 +368,7 @@ def test_ray_launcher_runs_a_two_point_sweep(tmp_path):
     assert table["track.subgrade.k"].tolist() == [20e6, 60e6] and (table["n"] == 3).all()
 
 
+@pytest.mark.slow  # 95-115 s: four studies; keeps CI's 20 minutes (18:58 with it)
 def test_two_shards_merged_equal_one_run_bit_for_bit(tmp_path):
     """One grid point split in two shards (disjoint realisation ranges, own run
     directories), merged by ``tmem.summarise --merge``: the rows, the summary and the

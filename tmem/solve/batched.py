@@ -53,6 +53,8 @@ MATRICES = ("lu", "m_cols", "m_vals", "c_cols", "c_vals", "g_track", "z0_track",
 #: forces, where the contact Newton starts).
 INDICES = ("m_cols", "c_cols", "layer", "rail", "wheel")
 WIDE = ("f0",)
+#: The Taichi type of a field from the dtype of the numpy array that fills it.
+TI_DTYPE = {np.dtype(np.int32): ti.i32, np.dtype(np.float32): ti.f32, np.dtype(np.float64): ti.f64}
 BODY_ACC = CARBODY.index("carbody_acceleration")
 
 
@@ -264,9 +266,8 @@ class BatchedEngine:
         # static loads g_q, Z0; Y = A^-1 B of track (per phase) and vehicle, G_q = B^T Y
         # (m/N), the vehicle's matrices. load() refills them for another model.
         arrays = self._arrays(pre["matrices"])
-        dtypes = {**dict.fromkeys(INDICES, ti.i32), **dict.fromkeys(WIDE, ti.f64)}
         for name, a in arrays.items():
-            setattr(self, name, new(dtypes.get(name, real), a.shape))
+            setattr(self, name, new(TI_DTYPE[a.dtype], a.shape))
         # SPEC 7 reductions per lane.
         self.layer_min = new(vec, (nb, len(LAYERS)))
         self.force_max = new(vec, (nb, nw))
@@ -292,7 +293,7 @@ class BatchedEngine:
         # the recorded steps and among the frames (-1: not recorded, not a frame).
         schedule = self._schedule()
         for name, a in schedule.items():
-            setattr(self, name, new(ti.f64 if a.dtype.kind == "f" else ti.i32, len(a)))
+            setattr(self, name, new(TI_DTYPE[a.dtype], len(a)))
         self._tree = builder.finalize()
         for name, a in {**arrays, **schedule}.items():
             getattr(self, name).from_numpy(a)

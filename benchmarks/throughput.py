@@ -44,7 +44,12 @@ class FloorEngine(BatchedEngine):
                 continue
             b = task // CPU_CHUNK
             for k in range(count):
-                self.track_solve(b, self.step_phase[first + k - 1])
+                self.track_solve(b, self.floor_phase(first + k))
+
+    @ti.func
+    def floor_phase(self, n):
+        """The pad phase of step ``n`` (1-based), the engine's own."""
+        return self.step_phase[n - 1]
 
 
 #: The meshes timed: today's default (graded), the uniform mesh it replaced, and the

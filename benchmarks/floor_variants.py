@@ -1,19 +1,21 @@
 """What bounds the batched engine's floor (products + banded solve per step), measured.
 
-Three questions about :meth:`FloorEngine.floor_steps` (benchmarks/throughput.py), each a
+Four questions about :meth:`FloorEngine.floor_steps` (benchmarks/throughput.py), each a
 variant timed in the same process, interleaved with the floor itself, on the reference
 scenario's graded mesh:
 
+- ``ELL``: the products as the engine computed them until 2026-12-16, in ELL form (per
+  row the column index of each nonzero, loaded at run time, and a scalar field per
+  value), the band's ends tested in the substitutions. The same bits as the floor.
 - ``one thread``: the floor on one of the two cores. Twice the time per realisation:
   the floor scales with cores, no shared resource (L3, memory) bounds it.
 - ``two phases``: the floor with the step's phase alternating between 0 and 1, so that
   the matrices of a step stay in cache instead of streaming 57 phases' LU and damping
   from L3. The same time: streaming does not bound it either.
-- ``static offsets``: rows by node, each of the six DOF types with its own column
-  offsets compiled in (the union pattern of that type: 12, 12, 18, 18, 12, 12 damping
-  terms instead of 18 for every row, no index loads) and the state padded so that no
-  row tests the band's ends. The same bits as the floor; faster, at 8 times the
-  compile time, which is why the engine does not do it (README, Performance).
+- ``static offsets``: rows by node, each of the six DOF types with its own diagonals
+  compiled in (those with a nonzero in a row of that type: 12, 12, 18, 18, 12, 12
+  damping terms instead of the engine's 19 in every row). The same bits as the floor;
+  see README, Performance, for what it gains and what it costs in compile time.
 
     python benchmarks/floor_variants.py            # writes results/floor_variants.json
 """
@@ -35,20 +37,73 @@ HERE = Path(__file__).resolve().parent
 PERIOD = 6
 
 
-def type_pattern(cols: np.ndarray, vals: np.ndarray):
-    """The ELL matrix ``(cols[n, w], vals[..., n, w])`` with each DOF type's union of
-    column offsets: ``(offsets per type, values[..., n, max offsets])``."""
-    n = cols.shape[0]
-    used = np.abs(vals).reshape(-1, *cols.shape).max(axis=0) > 0
-    offsets = [
-        tuple(sorted({int(c) - i for i in range(d, n, PERIOD) for c in cols[i][used[i]]}))
-        for d in range(PERIOD)
-    ]
-    out = np.zeros(vals.shape[:-1] + (max(len(o) for o in offsets),))
+def type_pattern(offsets: tuple[int, ...], vals: np.ndarray):
+    """The engine's diagonals ``(offsets, vals[..., n, len(offsets)])``, each DOF type
+    keeping those with a nonzero in one of its rows: ``(offsets per type,
+    values[..., n, most offsets of a type])``."""
+    n = vals.shape[-2]
+    used = np.abs(vals).reshape(-1, n, len(offsets)).max(axis=0) > 0
+    kept = [np.flatnonzero(used[d::PERIOD].any(axis=0)) for d in range(PERIOD)]
+    out = np.zeros(vals.shape[:-1] + (max(len(k) for k in kept),))
+    for d, k in enumerate(kept):
+        out[..., d::PERIOD, : len(k)] = vals[..., d::PERIOD, :][..., k]
+    return [tuple(offsets[j] for j in k) for k in kept], out
+
+
+def ell(offsets: tuple[int, ...], vals: np.ndarray):
+    """ELL form ``(cols[n, w], vals[..., n, w])`` of the diagonals ``(offsets, vals)``: per
+    row the columns of its nonzeros (of any matrix), padded with the row's own column and
+    a zero value."""
+    n = vals.shape[-2]
+    used = np.abs(vals).reshape(-1, n, len(offsets)).max(axis=0) > 0
+    width = int(used.sum(axis=1).max())
+    cols = np.tile(np.arange(n)[:, None], (1, width))
+    out = np.zeros(vals.shape[:-1] + (width,))
     for i in range(n):
-        for k in np.flatnonzero(used[i]):
-            out[..., i, offsets[i % PERIOD].index(int(cols[i, k]) - i)] = vals[..., i, k]
-    return offsets, out
+        k = np.flatnonzero(used[i])
+        cols[i, : len(k)] = i + np.asarray(offsets)[k]
+        out[..., i, : len(k)] = vals[..., i, k]
+    return cols.astype(np.int32), out
+
+
+@ti.data_oriented
+class Ell(FloorEngine):
+    """The floor with the products in ELL form and the band's ends tested."""
+
+    def _allocate(self, pre):
+        super()._allocate(pre)
+        m = pre["matrices"]
+        npr = np.float32 if self.precision == "f32" else np.float64
+        for name in ("m", "c"):
+            cols, vals = ell(getattr(self, f"{name}_offsets"), m[f"{name}_diagonals"])
+            setattr(self, f"{name}_width", cols.shape[1])
+            for suffix, a, dtype in (("cols", cols, ti.i32), ("vals", vals.astype(npr), self.real)):
+                setattr(self, f"{name}_{suffix}", ti.field(dtype, shape=a.shape))
+                getattr(self, f"{name}_{suffix}").from_numpy(a)
+
+    @ti.func
+    def track_solve(self, b, q):
+        L = ti.static(self.lanes)
+        n = ti.static(self.n)
+        for i in range(n):
+            acc = ti.Vector.zero(self.real, L) + self.g_track[q, i]
+            for k in ti.static(range(self.m_width)):
+                acc += self.m_vals[i, k] * self.p_pred[b, self.m_cols[i, k]]
+            for k in ti.static(range(self.c_width)):
+                acc += self.c_vals[q, i, k] * self.s_pred[b, self.c_cols[i, k]]
+            for k in ti.static(range(BW)):
+                j = i + k - BW
+                if j >= 0:
+                    acc -= self.lu[q, i][k] * self.z_star[b, j]
+            self.z_star[b, i] = acc
+        for ii in range(n):
+            i = n - 1 - ii
+            acc = self.z_star[b, i]
+            for k in ti.static(range(BW + 1, WIDTH)):
+                j = i + k - BW
+                if j < n:
+                    acc -= self.lu[q, i][k] * self.z_star[b, j]
+            self.z_star[b, i] = acc * self.lu[q, i][BW]
 
 
 @ti.data_oriented
@@ -62,27 +117,17 @@ class TwoPhases(FloorEngine):
 
 @ti.data_oriented
 class StaticOffsets(FloorEngine):
-    """The floor by node with per-DOF-type offsets compiled in, on padded state."""
+    """The floor by node with each DOF type's diagonals compiled in."""
 
     def _allocate(self, pre):
         super()._allocate(pre)
         m = pre["matrices"]
-        self.m_off, m_vals = type_pattern(m["m_cols"], m["m_vals"])
-        self.c_off, c_vals = type_pattern(m["c_cols"], m["c_vals"])
+        self.m_typed_offsets, m_vals = type_pattern(self.m_offsets, m["m_diagonals"])
+        self.c_typed_offsets, c_vals = type_pattern(self.c_offsets, m["c_diagonals"])
         npr = np.float32 if self.precision == "f32" else np.float64
         for name, a in (("m_typed", m_vals), ("c_typed", c_vals)):
-            setattr(self, name, ti.field(self.real, shape=a.shape))
+            setattr(self, name, ti.Vector.field(a.shape[-1], self.real, shape=a.shape[:-1]))
             getattr(self, name).from_numpy(a.astype(npr))
-        shape = (max(self.n_blocks, 2), self.n + 2 * BW)
-        for name in ("p_padded", "s_padded", "z_padded"):
-            setattr(self, name, ti.Vector.field(self.lanes, self.real, shape=shape))
-
-    @ti.kernel
-    def pad_state(self):
-        """The predictors into the padded fields (zeros beyond both ends)."""
-        for b, i in ti.ndrange(max(self.n_blocks, 2), self.n):
-            self.p_padded[b, i + BW] = self.p_pred[b, i]
-            self.s_padded[b, i + BW] = self.s_pred[b, i]
 
     @ti.func
     def track_solve(self, b, q):
@@ -91,21 +136,21 @@ class StaticOffsets(FloorEngine):
             for d in ti.static(range(PERIOD)):
                 i = node * PERIOD + d
                 acc = ti.Vector.zero(self.real, L) + self.g_track[q, i]
-                for k, off in ti.static(enumerate(self.m_off[d])):
-                    acc += self.m_typed[i, k] * self.p_padded[b, i + BW + off]
-                for k, off in ti.static(enumerate(self.c_off[d])):
-                    acc += self.c_typed[q, i, k] * self.s_padded[b, i + BW + off]
+                m_row, c_row, lu_row = self.m_typed[i], self.c_typed[q, i], self.lu[q, i]
+                for k, offset in ti.static(enumerate(self.m_typed_offsets[d])):
+                    acc += m_row[k] * self.p_pred[b, i + offset]
+                for k, offset in ti.static(enumerate(self.c_typed_offsets[d])):
+                    acc += c_row[k] * self.s_pred[b, i + offset]
                 for k in ti.static(range(BW)):
-                    acc -= self.lu[q, i, k] * self.z_padded[b, i + k]
-                self.z_padded[b, i + BW] = acc
+                    acc -= lu_row[k] * self.z_star[b, i + k - BW]
+                self.z_star[b, i] = acc
         for ii in range(self.n):
             i = self.n - 1 - ii
-            acc = self.z_padded[b, i + BW]
+            lu_row = self.lu[q, i]
+            acc = self.z_star[b, i]
             for k in ti.static(range(BW + 1, WIDTH)):
-                acc -= self.lu[q, i, k] * self.z_padded[b, i + k]
-            acc = acc * self.lu[q, i, BW]
-            self.z_padded[b, i + BW] = acc
-            self.z_star[b, i] = acc
+                acc -= lu_row[k] * self.z_star[b, i + k - BW]
+            self.z_star[b, i] = acc * lu_row[BW]
 
 
 def steps_timed(eng, steps: int) -> float:
@@ -120,7 +165,7 @@ def steps_timed(eng, steps: int) -> float:
 def compare(precision: str, lanes: int, batch: int, repeats: int, steps: int) -> dict:
     sc, model, _, window = scenario(steps)
     profs = sc.profiles(0, range(batch))
-    variants = {"floor": (FloorEngine, 2), "one thread": (FloorEngine, 1),
+    variants = {"floor": (FloorEngine, 2), "ELL": (Ell, 2), "one thread": (FloorEngine, 1),
                 "two phases": (TwoPhases, 2), "static offsets": (StaticOffsets, 2)}  # fmt: skip
     kw = dict(batch_size=batch, lanes=lanes, precision=precision, record=[])
     engs = {
@@ -130,17 +175,17 @@ def compare(precision: str, lanes: int, batch: int, repeats: int, steps: int) ->
     # A state of the run (not zeros) for the bit comparison: the engine's own steps.
     floor = engs["floor"]
     floor.run(list(range(batch)), profs)
-    static = engs["static offsets"]
-    for name in ("p_pred", "s_pred"):
-        getattr(static, name).from_numpy(getattr(floor, name).to_numpy())
-    static.pad_state()
+    for other in ("ELL", "static offsets"):
+        for name in ("p_pred", "s_pred"):
+            getattr(engs[other], name).from_numpy(getattr(floor, name).to_numpy())
     compile_s = {}
     for name, eng in engs.items():
         t0 = time.perf_counter()
         eng.floor_steps(5, 1, eng.n_blocks)
         ti.sync()
         compile_s[name] = time.perf_counter() - t0
-    same_bits = bool(np.array_equal(floor.z_star.to_numpy(), static.z_star.to_numpy()))
+    same_bits = {name: bool(np.array_equal(floor.z_star.to_numpy(), engs[name].z_star.to_numpy()))
+                 for name in ("ELL", "static offsets")}  # fmt: skip
     times = {name: [] for name in engs}
     for _ in range(repeats):
         for name, eng in engs.items():
@@ -153,7 +198,7 @@ def compare(precision: str, lanes: int, batch: int, repeats: int, steps: int) ->
         "batch_size": batch,
         "steps": steps,
         "repeats": repeats,
-        "static_offsets_same_bits": same_bits,
+        "same_bits_as_floor": same_bits,
         "first_call_s_incl_compile": compile_s,
         "us_per_realisation_step_min": {k: min(v) for k, v in times.items()},
         "us_per_realisation_step_median": {k: float(np.median(v)) for k, v in times.items()},

@@ -13,9 +13,12 @@ the step is computed:
   are the parallel loop; a lane's arithmetic never depends on the other lanes (Newton is
   masked per lane), so a realisation's result is the same in any batch, at any position,
   with any thread count;
-- ``M`` and ``C_q`` are applied in ELL form (their nonzeros only), the irregularity is
-  evaluated at the wheels from each realisation's profile, and the SPEC 7 reductions are
-  updated inside the kernel; full time series only for the realisations in ``record``.
+- ``M``, ``C_q`` and the LU are applied by diagonals: a row's values are one vector
+  field element (one address per row), each used diagonal's column offset is compiled in,
+  and the state carries ``BW`` zero DOFs beyond both ends, so that no term loads an index
+  or tests the band's ends (README, Performance); the irregularity is evaluated at the
+  wheels from each realisation's profile, and the SPEC 7 reductions are updated inside
+  the kernel; full time series only for the realisations in ``record``.
 """
 
 import os
@@ -46,13 +49,14 @@ newton_change_ti = ti.func(newton_change)
 #: Channels of the recorded series (``BatchedEngine.series[slot, step, channel, wheel]``).
 FORCE, RAIL, WHEEL, IRREGULARITY = (SERIES.index(name) for name in SERIES)
 #: The fields that hold a model's matrices (BatchedEngine.load refills them) ...
-MATRICES = ("lu", "m_cols", "m_vals", "c_cols", "c_vals", "g_track", "z0_track", "layer", "rail",
+MATRICES = ("lu", "m_diagonals", "c_diagonals", "g_track", "z0_track", "layer", "rail",
             "y_track", "compliance", "y_veh", "a_veh_inv", "m_veh", "c_veh", "k_veh", "g_veh",
             "z0_veh", "delta0", "wheel", "r_wheel", "f0")  # fmt: skip
-#: ... and of those, the integer ones (indices) and those kept in float64 (the static wheel
-#: forces, where the contact Newton starts).
-INDICES = ("m_cols", "c_cols", "layer", "rail", "wheel")
+#: ... and of those, the integer ones (indices), those kept in float64 (the static wheel
+#: forces, where the contact Newton starts) and the band matrices, a vector per row.
+INDICES = ("layer", "rail", "wheel")
 WIDE = ("f0",)
+ROWS = ("lu", "m_diagonals", "c_diagonals")
 #: The Taichi type of a field from the dtype of the numpy array that fills it.
 TI_DTYPE = {np.dtype(np.int32): ti.i32, np.dtype(np.float32): ti.f32, np.dtype(np.float64): ti.f64}
 BODY_ACC = CARBODY.index("carbody_acceleration")
@@ -66,23 +70,12 @@ class BatchOutput:
     records: dict[int, Result]
 
 
-def ell(band: np.ndarray, pattern: np.ndarray | None = None):
-    """ELL form ``(cols, vals)`` of band matrices ``band[..., n, WIDTH]``: per row the
-    columns of the nonzeros (union over leading axes), padded with the row's own column
-    and a zero value."""
-    nz = np.abs(band).reshape(-1, *band.shape[-2:]).max(axis=0) > 0 if pattern is None else pattern
-    n = band.shape[-2]
-    width = max(int(nz.sum(axis=1).max()), 1)
-    cols = np.tile(np.arange(n)[:, None], (1, width))
-    offs = np.zeros((n, width), dtype=np.int64) + BW
-    for i in range(n):
-        k = np.flatnonzero(nz[i])
-        offs[i, : len(k)] = k
-        cols[i, : len(k)] = i + k - BW
-    vals = np.take_along_axis(band, np.broadcast_to(offs, band.shape[:-1] + (width,)), axis=-1)
-    pad = np.arange(width)[None, :] >= nz.sum(axis=1)[:, None]
-    vals = np.where(pad, 0.0, vals)
-    return cols.astype(np.int32), vals
+def diagonals(band: np.ndarray) -> tuple[tuple[int, ...], np.ndarray]:
+    """The diagonals of band matrices ``band[..., n, WIDTH]`` that hold a nonzero in some
+    row (of any matrix): their column offsets ``j - i``, ascending, and their values
+    ``[..., n, len(offsets)]`` (zero beyond the matrix's ends, as in band storage)."""
+    used = np.flatnonzero(np.abs(band).reshape(-1, band.shape[-1]).max(axis=0) > 0)
+    return tuple(int(k) - BW for k in used), band[..., used]
 
 
 @ti.data_oriented
@@ -142,8 +135,8 @@ class BatchedEngine:
         C = np.stack([b[1] for b in bands])
         A = np.stack([b[2] + plan.a0 * M + plan.a1 * b[1] for b in bands])
         host = {"lu": banded_lu(A)}
-        host["m_cols"], host["m_vals"] = ell(M)
-        host["c_cols"], host["c_vals"] = ell(C)
+        m_offsets, host["m_diagonals"] = diagonals(M)
+        c_offsets, host["c_diagonals"] = diagonals(C)
         nw = self.nw
         # Vehicle block: dense effective matrix, its inverse, and Y for the wheel DOFs.
         if nw:
@@ -178,7 +171,7 @@ class BatchedEngine:
         for i in range(len(LAYERS)):
             layer[track.layer_dofs(i)] = i
         host["layer"], host["rail"] = layer, model.rail_dofs
-        statics = {"m_width": host["m_cols"].shape[1], "c_width": host["c_cols"].shape[1],
+        statics = {"m_offsets": m_offsets, "c_offsets": c_offsets,
                    "n_points": len(model.rail_dofs),  # wheels, or moving loads
                    "nu": model.vehicle.n_dof if nw else 1}  # fmt: skip
         if nw:
@@ -200,7 +193,7 @@ class BatchedEngine:
         pre = self._precompute(model)
         arrays = self._arrays(pre["matrices"])
         same = pre["statics"] == self._statics and all(
-            getattr(self, name).shape == a.shape for name, a in arrays.items()
+            self._shapes[name] == a.shape for name, a in arrays.items()
         )
         if not same or model.n_wheels != self.nw or model.track.n_dof != self.n:
             raise ValueError("the model differs from the engine's in shape or contact law")
@@ -240,17 +233,22 @@ class BatchedEngine:
         # Every field in one SNode tree of this engine's own, freed by close().
         builder = ti.FieldsBuilder()
 
-        def new(dtype, shape):
+        def new(dtype, shape, pad=0):
+            """A field of ``dtype`` over ``shape``; ``pad``: indices ``-pad .. -1`` and
+            ``n .. n + pad - 1`` also exist on the last axis."""
             f = dtype.field() if isinstance(dtype, VectorType) else ti.field(dtype)
             shape = (shape,) if isinstance(shape, int) else tuple(shape)
-            builder.dense(ti.axes(*range(len(shape))), shape).place(f)
+            dense = builder.dense(ti.axes(*range(len(shape))), shape[:-1] + (shape[-1] + 2 * pad,))
+            dense.place(f, offset=(0,) * (len(shape) - 1) + (-pad,))
             return f
 
         # Track state per block, one vector of lanes per DOF: the deviation u = Z - Z0,
         # Newmark's predictors p = a0 u + a2 v + a and s = a1 u + v (see _newmark_track),
         # and z_star, the right-hand side and then the solution without contact forces.
-        for name in ("u", "p_pred", "s_pred", "z_star"):
-            setattr(self, name, new(vec, (nb, n)))
+        # The three that track_solve reads across rows are zero on BW DOFs beyond each end.
+        self.u = new(vec, (nb, n))
+        for name in ("p_pred", "s_pred", "z_star"):
+            setattr(self, name, new(vec, (nb, n), pad=BW))
         # The same for the vehicle, with its velocity (for the car-body acceleration).
         for name in ("u_veh", "p_veh", "s_veh", "v_veh", "rhs_veh", "z_star_veh"):
             setattr(self, name, new(vec, (nb, self.nu)))
@@ -262,12 +260,17 @@ class BatchedEngine:
         self.delta_free = new(ti.f64, (nb * L, nw))
         self.z_wheel_r = new(ti.f64, (nb * L, nw))
         self.force_r = new(ti.f64, (nb * L, nw))
-        # The model's matrices (MATRICES): the LU of A_q per phase, M and C_q in ELL form,
-        # static loads g_q, Z0; Y = A^-1 B of track (per phase) and vehicle, G_q = B^T Y
-        # (m/N), the vehicle's matrices. load() refills them for another model.
+        # The model's matrices (MATRICES): the LU of A_q per phase, the diagonals of M and
+        # C_q, static loads g_q, Z0; Y = A^-1 B of track (per phase) and vehicle,
+        # G_q = B^T Y (m/N), the vehicle's matrices. load() refills them for another model.
         arrays = self._arrays(pre["matrices"])
+        self._shapes = {name: a.shape for name, a in arrays.items()}
         for name, a in arrays.items():
-            setattr(self, name, new(TI_DTYPE[a.dtype], a.shape))
+            if name in ROWS:
+                row = ti.types.vector(a.shape[-1], TI_DTYPE[a.dtype])
+                setattr(self, name, new(row, a.shape[:-1]))
+            else:
+                setattr(self, name, new(TI_DTYPE[a.dtype], a.shape))
         # SPEC 7 reductions per lane.
         self.layer_min = new(vec, (nb, len(LAYERS)))
         self.force_max = new(vec, (nb, nw))
@@ -361,29 +364,26 @@ class BatchedEngine:
         work)."""
         L = ti.static(self.lanes)
         n = ti.static(self.n)
-        # 1. right-hand side and forward substitution (L y = rhs), row by row.
+        # 1. right-hand side and forward substitution (L y = rhs), row by row. Beyond the
+        # ends the state is zero and so are the band's values: those terms add 0 * 0.
         for i in range(n):
             acc = ti.Vector.zero(self.real, L) + self.g_track[q, i]
-            for k in ti.static(range(self.m_width)):
-                c = self.m_cols[i, k]
-                acc += self.m_vals[i, k] * self.p_pred[b, c]
-            for k in ti.static(range(self.c_width)):
-                c = self.c_cols[i, k]
-                acc += self.c_vals[q, i, k] * self.s_pred[b, c]
+            m_row, c_row, lu_row = self.m_diagonals[i], self.c_diagonals[q, i], self.lu[q, i]
+            for k, offset in ti.static(enumerate(self.m_offsets)):
+                acc += m_row[k] * self.p_pred[b, i + offset]
+            for k, offset in ti.static(enumerate(self.c_offsets)):
+                acc += c_row[k] * self.s_pred[b, i + offset]
             for k in ti.static(range(BW)):
-                j = i + k - BW
-                if j >= 0:
-                    acc -= self.lu[q, i, k] * self.z_star[b, j]
+                acc -= lu_row[k] * self.z_star[b, i + k - BW]
             self.z_star[b, i] = acc
         # 2. back substitution: z_star = Z* (track without contact forces).
         for ii in range(n):
             i = n - 1 - ii
+            lu_row = self.lu[q, i]
             acc = self.z_star[b, i]
             for k in ti.static(range(BW + 1, WIDTH)):
-                j = i + k - BW
-                if j < n:
-                    acc -= self.lu[q, i, k] * self.z_star[b, j]
-            self.z_star[b, i] = acc * self.lu[q, i, BW]
+                acc -= lu_row[k] * self.z_star[b, i + k - BW]
+            self.z_star[b, i] = acc * lu_row[BW]
 
     @ti.func
     def vehicle_solve(self, b):
@@ -632,8 +632,9 @@ class BatchedEngine:
         L = ti.static(self.lanes)
         nb = ti.static(max(self.n_blocks, 2))
         for b, i in ti.ndrange(nb, self.n):
+            self.u[b, i] = ti.Vector.zero(self.real, L)
+        for b, i in ti.ndrange(nb, (-BW, self.n + BW)):
             zero = ti.Vector.zero(self.real, L)
-            self.u[b, i] = zero
             self.p_pred[b, i] = zero
             self.s_pred[b, i] = zero
             self.z_star[b, i] = zero

@@ -8,8 +8,8 @@ import scipy.sparse.linalg as spla
 import tmem
 from tmem.irregularity import Profile
 from tmem.scenario import Scenario, build
-from tmem.solve.assembly import band_from_sparse, band_matrices
-from tmem.solve.batched import BatchedEngine
+from tmem.solve.assembly import BW, band_from_sparse, band_matrices
+from tmem.solve.batched import BatchedEngine, diagonals
 from tmem.solve.equilibrium import static_equilibrium
 from tmem.solve.plan import Plan
 from tmem.solve.reference import ReferenceEngine
@@ -29,6 +29,19 @@ def big_sine(profile, amplitude, wavelength):
     """A profile on the same grid as ``profile``: a sine that lifts wheels off."""
     x = profile.x
     return Profile(profile.x0, profile.dx, amplitude * np.sin(2 * np.pi * x / wavelength))
+
+
+def test_diagonals_keep_every_nonzero_of_any_phase_at_its_offset():
+    """Each nonzero of a stack of band matrices sits at its offset ``j - i``; an all-zero
+    matrix keeps its main diagonal (a vector field of width zero cannot exist)."""
+    rng = np.random.default_rng(0)
+    band = np.zeros((2, 7, 2 * BW + 1))
+    band[0, :, BW - 3] = rng.normal(size=7)
+    band[1, 2:, BW + 5] = rng.normal(size=5)
+    offsets, vals = diagonals(band)
+    assert offsets == (-3, 5)
+    np.testing.assert_array_equal(vals, band[..., [BW - 3, BW + 5]])
+    assert diagonals(np.zeros((3, 2 * BW + 1)))[0] == (0,)
 
 
 @pytest.mark.parametrize(

@@ -73,8 +73,10 @@ class BatchOutput:
 def diagonals(band: np.ndarray) -> tuple[tuple[int, ...], np.ndarray]:
     """The diagonals of band matrices ``band[..., n, WIDTH]`` that hold a nonzero in some
     row (of any matrix): their column offsets ``j - i``, ascending, and their values
-    ``[..., n, len(offsets)]`` (zero beyond the matrix's ends, as in band storage)."""
+    ``[..., n, len(offsets)]`` (zero beyond the matrix's ends, as in band storage); the
+    main diagonal alone if every entry is zero (an undamped track's ``C``)."""
     used = np.flatnonzero(np.abs(band).reshape(-1, band.shape[-1]).max(axis=0) > 0)
+    used = used if used.size else np.array([BW])
     return tuple(int(k) - BW for k in used), band[..., used]
 
 

@@ -6,7 +6,8 @@ scenario's graded mesh:
 
 - ``ELL``: the products as the engine computed them until 2026-12-16, in ELL form (per
   row the column index of each nonzero, loaded at run time, and a scalar field per
-  value), the band's ends tested in the substitutions. The same bits as the floor.
+  value), with the engine's substitutions (until then, the band's ends were tested in
+  them too). The same bits as the floor.
 - ``one thread``: the floor on one of the two cores. Twice the time per realisation:
   the floor scales with cores, no shared resource (L3, memory) bounds it.
 - ``two phases``: the floor with the step's phase alternating between 0 and 1, so that
@@ -29,7 +30,6 @@ import numpy as np
 import taichi as ti
 from throughput import FloorEngine, scenario
 
-from tmem.solve.assembly import BW, WIDTH
 from tmem.solve.batched import STEPS_PER_LAUNCH
 
 HERE = Path(__file__).resolve().parent
@@ -82,7 +82,7 @@ class Ell(FloorEngine):
                 getattr(self, f"{name}_{suffix}").from_numpy(a)
 
     @ti.func
-    def track_solve(self, b, q):
+    def track_solve(self, b, q, prev):
         L = ti.static(self.lanes)
         n = ti.static(self.n)
         for i in range(n):
@@ -91,19 +91,8 @@ class Ell(FloorEngine):
                 acc += self.m_vals[i, k] * self.p_pred[b, self.m_cols[i, k]]
             for k in ti.static(range(self.c_width)):
                 acc += self.c_vals[q, i, k] * self.s_pred[b, self.c_cols[i, k]]
-            for k in ti.static(range(BW)):
-                j = i + k - BW
-                if j >= 0:
-                    acc -= self.lu[q, i][k] * self.z_star[b, j]
-            self.z_star[b, i] = acc
-        for ii in range(n):
-            i = n - 1 - ii
-            acc = self.z_star[b, i]
-            for k in ti.static(range(BW + 1, WIDTH)):
-                j = i + k - BW
-                if j < n:
-                    acc -= self.lu[q, i][k] * self.z_star[b, j]
-            self.z_star[b, i] = acc * self.lu[q, i][BW]
+            self.z_star[b, i] = self.lower_terms(b, q, i, acc)
+        self.back_substitution(b, q)
 
 
 @ti.data_oriented
@@ -130,27 +119,19 @@ class StaticOffsets(FloorEngine):
             getattr(self, name).from_numpy(a.astype(npr))
 
     @ti.func
-    def track_solve(self, b, q):
+    def track_solve(self, b, q, prev):
         L = ti.static(self.lanes)
         for node in range(self.n // PERIOD):
             for d in ti.static(range(PERIOD)):
                 i = node * PERIOD + d
                 acc = ti.Vector.zero(self.real, L) + self.g_track[q, i]
-                m_row, c_row, lu_row = self.m_typed[i], self.c_typed[q, i], self.lu[q, i]
+                m_row, c_row = self.m_typed[i], self.c_typed[q, i]
                 for k, offset in ti.static(enumerate(self.m_typed_offsets[d])):
                     acc += m_row[k] * self.p_pred[b, i + offset]
                 for k, offset in ti.static(enumerate(self.c_typed_offsets[d])):
                     acc += c_row[k] * self.s_pred[b, i + offset]
-                for k in ti.static(range(BW)):
-                    acc -= lu_row[k] * self.z_star[b, i + k - BW]
-                self.z_star[b, i] = acc
-        for ii in range(self.n):
-            i = self.n - 1 - ii
-            lu_row = self.lu[q, i]
-            acc = self.z_star[b, i]
-            for k in ti.static(range(BW + 1, WIDTH)):
-                acc -= lu_row[k] * self.z_star[b, i + k - BW]
-            self.z_star[b, i] = acc * lu_row[BW]
+                self.z_star[b, i] = self.lower_terms(b, q, i, acc)
+        self.back_substitution(b, q)
 
 
 def steps_timed(eng, steps: int) -> float:

@@ -44,7 +44,7 @@ class FloorEngine(BatchedEngine):
                 continue
             b = task // CPU_CHUNK
             for k in range(count):
-                self.track_solve(b, self.floor_phase(first + k))
+                self.track_solve(b, self.floor_phase(first + k), 0)
 
     @ti.func
     def floor_phase(self, n):

@@ -14,11 +14,15 @@ the step is computed:
   masked per lane), so a realisation's result is the same in any batch, at any position,
   with any thread count;
 - ``M``, ``C_q`` and the LU are applied by diagonals: a row's values are one vector
-  field element (one address per row), each used diagonal's column offset is compiled in,
-  and the state carries ``BW`` zero DOFs beyond both ends, so that no term loads an index
-  or tests the band's ends (README, Performance); the irregularity is evaluated at the
-  wheels from each realisation's profile, and the SPEC 7 reductions are updated inside
-  the kernel; full time series only for the realisations in ``record``.
+  field element (one address per row), each used diagonal's column offset is compiled in
+  (the LU's factors fill 9 of the band's 11 on either side), and the state carries ``BW``
+  zero DOFs beyond both ends, so that no term loads an index or tests the band's ends
+  (README, Performance);
+- the track's Newmark update of a step is done by the next step's forward pass, a few
+  rows ahead of the rows it reads, so the state streams through the core once per step;
+- the irregularity is evaluated at the wheels from each realisation's profile, and the
+  SPEC 7 reductions are updated inside the kernel; full time series only for the
+  realisations in ``record``.
 """
 
 import os
@@ -34,7 +38,7 @@ from tmem.metrics import metrics_from_reductions
 from tmem.model import Model
 from tmem.model.track import LAYERS
 from tmem.result import CARBODY, SERIES, Result
-from tmem.solve.assembly import BW, WIDTH, band_matrices, band_matvec, banded_lu, solve_band
+from tmem.solve.assembly import BW, band_matrices, band_matvec, banded_lu, solve_band
 from tmem.solve.equilibrium import static_equilibrium
 from tmem.solve.newton import newton_change
 from tmem.solve.plan import NEWMARK_BETA, Plan
@@ -49,14 +53,14 @@ newton_change_ti = ti.func(newton_change)
 #: Channels of the recorded series (``BatchedEngine.series[slot, step, channel, wheel]``).
 FORCE, RAIL, WHEEL, IRREGULARITY = (SERIES.index(name) for name in SERIES)
 #: The fields that hold a model's matrices (BatchedEngine.load refills them) ...
-MATRICES = ("lu", "m_diagonals", "c_diagonals", "g_track", "z0_track", "layer", "rail",
+MATRICES = ("lu_diagonals", "m_diagonals", "c_diagonals", "g_track", "z0_track", "layer", "rail",
             "y_track", "compliance", "y_veh", "a_veh_inv", "m_veh", "c_veh", "k_veh", "g_veh",
             "z0_veh", "delta0", "wheel", "r_wheel", "f0")  # fmt: skip
 #: ... and of those, the integer ones (indices), those kept in float64 (the static wheel
 #: forces, where the contact Newton starts) and the band matrices, a vector per row.
 INDICES = ("layer", "rail", "wheel")
 WIDE = ("f0",)
-ROWS = ("lu", "m_diagonals", "c_diagonals")
+ROWS = ("lu_diagonals", "m_diagonals", "c_diagonals")
 #: The Taichi type of a field from the dtype of the numpy array that fills it.
 TI_DTYPE = {np.dtype(np.int32): ti.i32, np.dtype(np.float32): ti.f32, np.dtype(np.float64): ti.f64}
 BODY_ACC = CARBODY.index("carbody_acceleration")
@@ -136,7 +140,8 @@ class BatchedEngine:
         M = bands[0][0]
         C = np.stack([b[1] for b in bands])
         A = np.stack([b[2] + plan.a0 * M + plan.a1 * b[1] for b in bands])
-        host = {"lu": banded_lu(A)}
+        host = {}
+        lu_offsets, host["lu_diagonals"] = diagonals(banded_lu(A))
         m_offsets, host["m_diagonals"] = diagonals(M)
         c_offsets, host["c_diagonals"] = diagonals(C)
         nw = self.nw
@@ -173,7 +178,7 @@ class BatchedEngine:
         for i in range(len(LAYERS)):
             layer[track.layer_dofs(i)] = i
         host["layer"], host["rail"] = layer, model.rail_dofs
-        statics = {"m_offsets": m_offsets, "c_offsets": c_offsets,
+        statics = {"lu_offsets": lu_offsets, "m_offsets": m_offsets, "c_offsets": c_offsets,
                    "n_points": len(model.rail_dofs),  # wheels, or moving loads
                    "nu": model.vehicle.n_dof if nw else 1}  # fmt: skip
         if nw:
@@ -244,10 +249,11 @@ class BatchedEngine:
             dense.place(f, offset=(0,) * (len(shape) - 1) + (-pad,))
             return f
 
-        # Track state per block, one vector of lanes per DOF: the deviation u = Z - Z0,
-        # Newmark's predictors p = a0 u + a2 v + a and s = a1 u + v (see _newmark_track),
-        # and z_star, the right-hand side and then the solution without contact forces.
-        # The three that track_solve reads across rows are zero on BW DOFs beyond each end.
+        # Track state per block, one vector of lanes per DOF: Newmark's predictors
+        # p = a0 u + a2 v + a and s = a1 u + v of the deviation u = Z - Z0 (see
+        # update_track), and z_star, the right-hand side and then the solution without
+        # contact forces; all three zero on BW DOFs beyond each end. u itself only after
+        # the last step (_finish): during the run it is computed where it is needed.
         self.u = new(vec, (nb, n))
         for name in ("p_pred", "s_pred", "z_star"):
             setattr(self, name, new(vec, (nb, n), pad=BW))
@@ -360,32 +366,55 @@ class BatchedEngine:
         return f, k
 
     @ti.func
-    def track_solve(self, b, q):
+    def track_solve(self, b, q, prev):
         """``z_star = A_q^-1 (g_q + M p + C_q s)`` for block ``b``: the products, then
         forward and back substitution with the phase's LU (the engine's unavoidable
-        work)."""
+        work). ``prev > 0``: step ``prev``'s Newmark update of the track is still to be
+        done, and the forward pass does it row by row, ``lead`` rows ahead of the rows
+        it reads (see :meth:`update_track`)."""
         L = ti.static(self.lanes)
         n = ti.static(self.n)
+        lead = ti.static(max(0, *self.m_offsets, *self.c_offsets))
+        q_prev = self.step_phase[ti.max(prev, 1) - 1]
+        rec_prev = self.step_record[ti.max(prev, 1) - 1] >= 0
         # 1. right-hand side and forward substitution (L y = rhs), row by row. Beyond the
         # ends the state is zero and so are the band's values: those terms add 0 * 0.
-        for i in range(n):
-            acc = ti.Vector.zero(self.real, L) + self.g_track[q, i]
-            m_row, c_row, lu_row = self.m_diagonals[i], self.c_diagonals[q, i], self.lu[q, i]
-            for k, offset in ti.static(enumerate(self.m_offsets)):
-                acc += m_row[k] * self.p_pred[b, i + offset]
-            for k, offset in ti.static(enumerate(self.c_offsets)):
-                acc += c_row[k] * self.s_pred[b, i + offset]
-            for k in ti.static(range(BW)):
-                acc -= lu_row[k] * self.z_star[b, i + k - BW]
-            self.z_star[b, i] = acc
-        # 2. back substitution: z_star = Z* (track without contact forces).
+        for i in range(-lead, n):
+            if prev > 0 and i + lead < n:
+                self.update_track(b, q_prev, rec_prev, i + lead)
+            if i >= 0:
+                acc = ti.Vector.zero(self.real, L) + self.g_track[q, i]
+                m_row, c_row = self.m_diagonals[i], self.c_diagonals[q, i]
+                for k, offset in ti.static(enumerate(self.m_offsets)):
+                    acc += m_row[k] * self.p_pred[b, i + offset]
+                for k, offset in ti.static(enumerate(self.c_offsets)):
+                    acc += c_row[k] * self.s_pred[b, i + offset]
+                self.z_star[b, i] = self.lower_terms(b, q, i, acc)
+        self.back_substitution(b, q)
+
+    @ti.func
+    def lower_terms(self, b, q, i, acc):
+        """``acc - sum_j L_ij y_j`` over the LU's diagonals left of row ``i`` (block
+        ``b``, phase ``q``): row ``i`` of the forward substitution, ``y`` in ``z_star``."""
+        lu_row = self.lu_diagonals[q, i]
+        for k, offset in ti.static(enumerate(self.lu_offsets)):
+            if ti.static(offset < 0):
+                acc -= lu_row[k] * self.z_star[b, i + offset]
+        return acc
+
+    @ti.func
+    def back_substitution(self, b, q):
+        """``z_star = U^-1 z_star`` for block ``b`` in phase ``q``: Z*, the track without
+        contact forces."""
+        n = ti.static(self.n)
         for ii in range(n):
             i = n - 1 - ii
-            lu_row = self.lu[q, i]
+            lu_row = self.lu_diagonals[q, i]
             acc = self.z_star[b, i]
-            for k in ti.static(range(BW + 1, WIDTH)):
-                acc -= lu_row[k] * self.z_star[b, i + k - BW]
-            self.z_star[b, i] = acc * lu_row[BW]
+            for k, offset in ti.static(enumerate(self.lu_offsets)):
+                if ti.static(offset > 0):
+                    acc -= lu_row[k] * self.z_star[b, i + offset]
+            self.z_star[b, i] = acc * lu_row[ti.static(self.lu_offsets.index(0))]
 
     @ti.func
     def vehicle_solve(self, b):
@@ -496,27 +525,34 @@ class BatchedEngine:
             )
 
     @ti.func
-    def newmark_track(self, b, q, rec):
-        """``u = Z* - Y_q F`` and Newmark's predictors for block ``b``; the least deflection
-        per layer on a recorded step."""
+    def deviation(self, b, q, i):
+        """Row ``i`` of block ``b``'s new track deviation ``u = Z* - Y_q F`` (m or rad),
+        while ``z_star`` and ``force`` hold the step's."""
+        zn = self.z_star[b, i]
+        for j in ti.static(range(self.nw)):
+            zn -= self.y_track[q, i, j] * self.force[b, j]
+        return zn
+
+    @ti.func
+    def update_track(self, b, q, rec, i):
+        """Newmark's predictors of row ``i`` of block ``b`` after a step to phase ``q``,
+        from its deviation; the row's layer's least deflection if the step is recorded
+        (``rec``). Returns the deviation. Done when the next step's forward pass reaches
+        the row (or by :meth:`_finish`), so the state is read once per step, not twice."""
         a1 = ti.static(self.plan.a1)
         a2 = ti.static(1.0 / (NEWMARK_BETA * self.plan.dt))
         # With u the new deviation: a = a0 u - p_old, v = a1 u - s_old, hence
         # p = (2 a0 + a1 a2) u - a2 s_old - p_old and s = 2 a1 u - s_old.
         cp = ti.static(2.0 * self.plan.a0 + self.plan.a1 / (NEWMARK_BETA * self.plan.dt))
-        for i in range(ti.static(self.n)):
-            zn = self.z_star[b, i]
-            if ti.static(self.nw > 0):
-                for j in ti.static(range(self.nw)):
-                    zn -= self.y_track[q, i, j] * self.force[b, j]
-            s_old = self.s_pred[b, i]
-            self.p_pred[b, i] = cp * zn - a2 * s_old - self.p_pred[b, i]
-            self.s_pred[b, i] = 2.0 * a1 * zn - s_old
-            self.u[b, i] = zn
-            if rec:
-                lay = self.layer[i]
-                if lay >= 0:
-                    self.layer_min[b, lay] = ti.min(self.layer_min[b, lay], zn + self.z0_track[i])
+        zn = self.deviation(b, q, i)
+        s_old = self.s_pred[b, i]
+        self.p_pred[b, i] = cp * zn - a2 * s_old - self.p_pred[b, i]
+        self.s_pred[b, i] = 2.0 * a1 * zn - s_old
+        if rec:
+            lay = self.layer[i]
+            if lay >= 0:
+                self.layer_min[b, lay] = ti.min(self.layer_min[b, lay], zn + self.z0_track[i])
+        return zn
 
     @ti.func
     def newmark_vehicle(self, b):
@@ -563,16 +599,17 @@ class BatchedEngine:
         self.acc_sq[b] += acc * acc
 
     @ti.func
-    def record_series(self, b, rec_i, n_slots, frame_i):
+    def record_series(self, b, q, rec_i, n_slots, frame_i):
         """Time series of the recorded realisations of block ``b`` at recorded step
-        ``rec_i``: force, rail under the wheel, wheel and irregularity (SERIES), the car
-        body (CARBODY); the track state as frame ``frame_i`` unless it is negative."""
+        ``rec_i`` (to phase ``q``): force, rail under the wheel, wheel and irregularity
+        (SERIES), the car body (CARBODY); the track state as frame ``frame_i`` unless it
+        is negative."""
         for s in range(n_slots):
             if self.rec_block[s] == b:
                 l = self.rec_lane[s]
                 if frame_i >= 0:
                     for i in range(ti.static(self.n)):
-                        self.frames[s, frame_i, i] = self.u[b, i][l] + self.z0_track[i]
+                        self.frames[s, frame_i, i] = self.deviation(b, q, i)[l] + self.z0_track[i]
                 if ti.static(self.nw > 0):
                     acc = self.carbody_acceleration(b)
                     for k, dof in ti.static(enumerate(self.carbody_dofs)):
@@ -580,7 +617,7 @@ class BatchedEngine:
                     self.carbody[s, rec_i, BODY_ACC] = acc[l]
                 for j in range(self.n_points):
                     r = self.rail[j]
-                    self.series[s, rec_i, RAIL, j] = self.u[b, r][l] + self.z0_track[r]
+                    self.series[s, rec_i, RAIL, j] = self.deviation(b, q, r)[l] + self.z0_track[r]
                     if ti.static(self.nw > 0):
                         w = self.wheel[j]
                         self.series[s, rec_i, FORCE, j] = self.force[b, j][l]
@@ -590,26 +627,26 @@ class BatchedEngine:
     @ti.func
     def step(self, b, n, n_slots):
         """Newmark step ``n`` (1-based; to phase ``step_phase[n - 1]``) of block ``b``: the
-        track and vehicle solves without contact forces, the contact Newton of each lane,
-        the Newmark update, and on a step of the window its reductions and records."""
+        track and vehicle solves without contact forces (the track's finishing step
+        ``n - 1`` on the way), the contact Newton of each lane, the vehicle's Newmark
+        update, and on a step of the window its reductions and records."""
         L = ti.static(self.lanes)
         nw = ti.static(self.nw)
         q = self.step_phase[n - 1]
         rec_i = self.step_record[n - 1]
         rec = rec_i >= 0
-        self.track_solve(b, q)
+        self.track_solve(b, q, n - 1)
         if ti.static(nw > 0):
             self.vehicle_solve(b)
             for l in range(L):
                 self.contact_newton(b * L + l, q, self.step_xs[n - 1], self.step_ramp[n - 1])
             self.gather_forces(b)
-        self.newmark_track(b, q, rec)
         if ti.static(nw > 0):
             self.newmark_vehicle(b)
             if rec:
                 self.reduce_wheels(b)
         if rec:
-            self.record_series(b, rec_i, n_slots, self.step_frame[n - 1])
+            self.record_series(b, q, rec_i, n_slots, self.step_frame[n - 1])
 
     @ti.kernel
     def _advance(self, first: ti.i32, count: ti.i32, n_slots: ti.i32, n_blocks: ti.i32):
@@ -625,6 +662,17 @@ class BatchedEngine:
             b = task // CPU_CHUNK
             for k in range(count):
                 self.step(b, first + k, n_slots)
+
+    @ti.kernel
+    def _finish(self, n_blocks: ti.i32):
+        """After the run's last step: its track update (see :meth:`update_track`), and
+        the final deviation ``u`` (a kernel of its own: in ``_advance``, whose compile
+        time grows faster than its code, it would cost seconds more per engine)."""
+        last = ti.static(self.plan.n_steps)
+        q, rec = self.step_phase[last - 1], self.step_record[last - 1] >= 0
+        for b in range(n_blocks):
+            for i in range(self.n):  # in order: the rows share the layers' minima
+                self.u[b, i] = self.update_track(b, q, rec, i)
 
     # -- driver -------------------------------------------------------------------------
     @ti.kernel
@@ -682,6 +730,7 @@ class BatchedEngine:
         for first in range(1, plan.n_steps + 1, STEPS_PER_LAUNCH):
             count = min(STEPS_PER_LAUNCH, plan.n_steps + 1 - first)
             self._advance(first, count, len(slots), self.n_blocks)
+        self._finish(self.n_blocks)
         if self.failed.to_numpy().any():
             raise ConvergenceError(f"Newton did not converge in {self.max_iter} iterations")
         return self._collect(realisations, slots, plan.recorded_steps)

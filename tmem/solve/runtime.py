@@ -18,6 +18,11 @@ def init_taichi(arch: str = "cpu", precision: str = "f64") -> None:
     arithmetic differently in the serial (``solver.threads=1``) and the parallel code it
     generates, and a realisation then differs by 1e-14-1e-12 relative between thread
     counts; without it every thread count gives the same bits (``tests/test_batched.py``).
+
+    ``cfg_optimization`` is off: Taichi's store-to-load forwarding and dead-store passes
+    were half of an engine's compile time and grow faster than the kernel (20 s against
+    38 s at 16 lanes, f64; 44 s against 93 s at 32, f32), and the steps they compile
+    were no faster (docs/architecture.md). The arithmetic is the same: the same bits.
     """
     key = (arch, precision)
     if _STATE["key"] == key:
@@ -31,6 +36,7 @@ def init_taichi(arch: str = "cpu", precision: str = "f64") -> None:
             default_fp=fp,
             cpu_max_num_threads=os.cpu_count() or 1,
             fast_math=False,
+            cfg_optimization=False,
             log_level=ti.WARN,
         )
     except Exception as err:  # no such device: say so in one line

@@ -13,10 +13,11 @@ scenario's graded mesh:
 - ``two phases``: the floor with the step's phase alternating between 0 and 1, so that
   the matrices of a step stay in cache instead of streaming 57 phases' LU and damping
   from L3. The same time: streaming does not bound it either.
-- ``static offsets``: rows by node, each of the six DOF types with its own diagonals
-  compiled in (those with a nonzero in a row of that type: 12, 12, 18, 18, 12, 12
-  damping terms instead of the engine's 19 in every row). The same bits as the floor;
-  see README, Performance, for what it gains and what it costs in compile time.
+- ``per DOF type``: the engine's ``diagonals="per_dof_type"``, rows by node, each of the
+  six DOF types with its own diagonals compiled in (those with a nonzero in a row of
+  that type: 12, 12, 18, 18, 12, 12 damping terms instead of 19 in every row, 6 mass
+  terms instead of 9, 16-18 of the LU's 19). The same bits as the floor; see README,
+  Performance, for what it gains and what it costs in compile time.
 
     python benchmarks/floor_variants.py            # writes results/floor_variants.json
 """
@@ -33,21 +34,6 @@ from throughput import FloorEngine, scenario
 from tmem.solve.batched import STEPS_PER_LAUNCH
 
 HERE = Path(__file__).resolve().parent
-#: DOFs per node (rail, slab, base; deflection and rotation), the period of the pattern.
-PERIOD = 6
-
-
-def type_pattern(offsets: tuple[int, ...], vals: np.ndarray):
-    """The engine's diagonals ``(offsets, vals[..., n, len(offsets)])``, each DOF type
-    keeping those with a nonzero in one of its rows: ``(offsets per type,
-    values[..., n, most offsets of a type])``."""
-    n = vals.shape[-2]
-    used = np.abs(vals).reshape(-1, n, len(offsets)).max(axis=0) > 0
-    kept = [np.flatnonzero(used[d::PERIOD].any(axis=0)) for d in range(PERIOD)]
-    out = np.zeros(vals.shape[:-1] + (max(len(k) for k in kept),))
-    for d, k in enumerate(kept):
-        out[..., d::PERIOD, : len(k)] = vals[..., d::PERIOD, :][..., k]
-    return [tuple(offsets[j] for j in k) for k in kept], out
 
 
 def ell(offsets: tuple[int, ...], vals: np.ndarray):
@@ -75,7 +61,8 @@ class Ell(FloorEngine):
         m = pre["matrices"]
         npr = np.float32 if self.precision == "f32" else np.float64
         for name in ("m", "c"):
-            cols, vals = ell(getattr(self, f"{name}_offsets"), m[f"{name}_diagonals"])
+            (offsets,) = getattr(self, f"{name}_offsets")  # shared diagonals: one row type
+            cols, vals = ell(offsets, m[f"{name}_diagonals"])
             setattr(self, f"{name}_width", cols.shape[1])
             for suffix, a, dtype in (("cols", cols, ti.i32), ("vals", vals.astype(npr), self.real)):
                 setattr(self, f"{name}_{suffix}", ti.field(dtype, shape=a.shape))
@@ -91,7 +78,7 @@ class Ell(FloorEngine):
                 acc += self.m_vals[i, k] * self.p_pred[b, self.m_cols[i, k]]
             for k in ti.static(range(self.c_width)):
                 acc += self.c_vals[q, i, k] * self.s_pred[b, self.c_cols[i, k]]
-            self.z_star[b, i] = self.lower_terms(b, q, i, acc)
+            self.z_star[b, i] = self.lower_terms(b, q, i, 0, acc)
         self.back_substitution(b, q)
 
 
@@ -102,36 +89,6 @@ class TwoPhases(FloorEngine):
     @ti.func
     def floor_phase(self, n):
         return n % 2
-
-
-@ti.data_oriented
-class StaticOffsets(FloorEngine):
-    """The floor by node with each DOF type's diagonals compiled in."""
-
-    def _allocate(self, pre):
-        super()._allocate(pre)
-        m = pre["matrices"]
-        self.m_typed_offsets, m_vals = type_pattern(self.m_offsets, m["m_diagonals"])
-        self.c_typed_offsets, c_vals = type_pattern(self.c_offsets, m["c_diagonals"])
-        npr = np.float32 if self.precision == "f32" else np.float64
-        for name, a in (("m_typed", m_vals), ("c_typed", c_vals)):
-            setattr(self, name, ti.Vector.field(a.shape[-1], self.real, shape=a.shape[:-1]))
-            getattr(self, name).from_numpy(a.astype(npr))
-
-    @ti.func
-    def track_solve(self, b, q, prev):
-        L = ti.static(self.lanes)
-        for node in range(self.n // PERIOD):
-            for d in ti.static(range(PERIOD)):
-                i = node * PERIOD + d
-                acc = ti.Vector.zero(self.real, L) + self.g_track[q, i]
-                m_row, c_row = self.m_typed[i], self.c_typed[q, i]
-                for k, offset in ti.static(enumerate(self.m_typed_offsets[d])):
-                    acc += m_row[k] * self.p_pred[b, i + offset]
-                for k, offset in ti.static(enumerate(self.c_typed_offsets[d])):
-                    acc += c_row[k] * self.s_pred[b, i + offset]
-                self.z_star[b, i] = self.lower_terms(b, q, i, acc)
-        self.back_substitution(b, q)
 
 
 def steps_timed(eng, steps: int) -> float:
@@ -146,17 +103,18 @@ def steps_timed(eng, steps: int) -> float:
 def compare(precision: str, lanes: int, batch: int, repeats: int, steps: int) -> dict:
     sc, model, _, window = scenario(steps)
     profs = sc.profiles(0, range(batch))
-    variants = {"floor": (FloorEngine, 2), "ELL": (Ell, 2), "one thread": (FloorEngine, 1),
-                "two phases": (TwoPhases, 2), "static offsets": (StaticOffsets, 2)}  # fmt: skip
+    variants = {"floor": (FloorEngine, 2, "shared"), "ELL": (Ell, 2, "shared"),
+                "one thread": (FloorEngine, 1, "shared"), "two phases": (TwoPhases, 2, "shared"),
+                "per DOF type": (FloorEngine, 2, "per_dof_type")}  # fmt: skip
     kw = dict(batch_size=batch, lanes=lanes, precision=precision, record=[])
     engs = {
-        name: cls(model, window, threads=threads, profile_grid=profs[0].grid, **kw)
-        for name, (cls, threads) in variants.items()
+        name: cls(model, window, threads=threads, profile_grid=profs[0].grid, diagonals=d, **kw)
+        for name, (cls, threads, d) in variants.items()
     }
     # A state of the run (not zeros) for the bit comparison: the engine's own steps.
     floor = engs["floor"]
     floor.run(list(range(batch)), profs)
-    for other in ("ELL", "static offsets"):
+    for other in ("ELL", "per DOF type"):
         for name in ("p_pred", "s_pred"):
             getattr(engs[other], name).from_numpy(getattr(floor, name).to_numpy())
     compile_s = {}
@@ -166,7 +124,7 @@ def compare(precision: str, lanes: int, batch: int, repeats: int, steps: int) ->
         ti.sync()
         compile_s[name] = time.perf_counter() - t0
     same_bits = {name: bool(np.array_equal(floor.z_star.to_numpy(), engs[name].z_star.to_numpy()))
-                 for name in ("ELL", "static offsets")}  # fmt: skip
+                 for name in ("ELL", "per DOF type")}  # fmt: skip
     times = {name: [] for name in engs}
     for _ in range(repeats):
         for name, eng in engs.items():

@@ -4,7 +4,8 @@ Reference scenario: CRH3 on CRTS II at 200 km/h, Chinese mean spectrum, 20 m lea
 150 m, default time step, on three meshes: the graded default, the uniform mesh and the
 graded mesh on 120 m. Per-step costs are measured on a window of steps of that scenario
 (every step costs the same) and scaled to the full run; the headline configuration also
-runs the full scenario once.
+runs the full scenario once, and the graded mesh is also timed with each DOF type's own
+diagonals (``solver.diagonals=per_dof_type``).
 
     python benchmarks/throughput.py            # prints and writes results/throughput.json
     python benchmarks/throughput.py --quick    # fewer configurations, shorter windows
@@ -78,7 +79,9 @@ def memory_per_realisation(eng: BatchedEngine) -> int:
     return int((vec_fields + prof) * itemsize + 3 * 8 * max(eng.nw, 1))
 
 
-def time_batched(model, plan, window, sc, batch, threads, precision, lanes, full=False):
+def time_batched(
+    model, plan, window, sc, batch, threads, precision, lanes, full=False, diagonals="shared"
+):
     profs = sc.profiles(0, range(batch))
     grid = profs[0].grid
     eng = FloorEngine(
@@ -90,6 +93,7 @@ def time_batched(model, plan, window, sc, batch, threads, precision, lanes, full
         precision=precision,
         record=[],
         profile_grid=grid,
+        diagonals=diagonals,
     )
     t0 = time.perf_counter()
     eng.run(list(range(batch)), profs)  # compiles
@@ -113,6 +117,7 @@ def time_batched(model, plan, window, sc, batch, threads, precision, lanes, full
         "batch_size": batch,
         "lanes": lanes,
         "precision": precision,
+        "diagonals": diagonals,
         "steps_timed": steps,
         "first_run_s_incl_compile": compile_s,
         "seconds_per_step_per_batch": per_step,
@@ -163,10 +168,14 @@ def time_mesh(name: str, overrides, quick: bool) -> list[dict]:
     configs = [(64, 2, "f64", 16), (64, 2, "f32", 16)]
     if not quick:
         configs += [(64, 2, "f64", 32), (128, 2, "f32", 32)]
+    configs = [(*c, "shared") for c in configs]
+    if name == "graded":
+        configs += [(64, 2, "f64", 16, "per_dof_type"), (128, 2, "f32", 32, "per_dof_type")]
     rows = []
-    for batch, threads, precision, lanes in configs:
-        rows.append(time_batched(model, plan, window, sc, batch, threads, precision, lanes))
-        print({k: rows[-1][k] for k in ("threads", "batch_size", "lanes", "precision",
+    for batch, threads, precision, lanes, diagonals in configs:
+        rows.append(time_batched(model, plan, window, sc, batch, threads, precision, lanes,
+                                 diagonals=diagonals))  # fmt: skip
+        print({k: rows[-1][k] for k in ("threads", "batch_size", "lanes", "precision", "diagonals",
                                         "realisations_per_hour", "ratio_to_floor")})  # fmt: skip
     if not quick and name == "graded":
         rows.append(time_batched(model, plan, window, sc, 64, 2, "f64", 16, full=True))
@@ -198,12 +207,21 @@ def main():
     }
     print(json.dumps(info, indent=1))
     rows = [row for name, ov in MESHES.items() for row in time_mesh(name, ov, args.quick)]
-    baseline = {r["precision"] + str(r["lanes"]) + str(r["batch_size"]): r for r in rows
-                if r["mesh"] == "uniform" and r["engine"] == "batched"}  # fmt: skip
-    for row in rows:
-        base = baseline.get(f"{row.get('precision')}{row.get('lanes')}{row.get('batch_size')}")
-        if row["engine"] == "batched" and base is not None and not row["full_run"]:
-            row["vs_uniform"] = row["realisations_per_hour"] / base["realisations_per_hour"]
+    batched = [r for r in rows if r["engine"] == "batched" and not r["full_run"]]
+
+    def key(r):
+        return r["precision"], r["lanes"], r["batch_size"]
+
+    # Each configuration against the uniform mesh, and each DOF type's own diagonals
+    # against the shared ones, in the same run.
+    uniform = {key(r): r for r in batched if r["mesh"] == "uniform"}
+    shared = {(r["mesh"], *key(r)): r for r in batched if r["diagonals"] == "shared"}
+    for row in batched:
+        rate = row["realisations_per_hour"]
+        if row["diagonals"] == "shared" and key(row) in uniform:
+            row["vs_uniform"] = rate / uniform[key(row)]["realisations_per_hour"]
+        if row["diagonals"] != "shared":
+            row["vs_shared"] = rate / shared[(row["mesh"], *key(row))]["realisations_per_hour"]
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps({"info": info, "runs": rows}, indent=1))
     print(f"wrote {args.out}")

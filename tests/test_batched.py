@@ -32,16 +32,26 @@ def big_sine(profile, amplitude, wavelength):
 
 
 def test_diagonals_keep_every_nonzero_of_any_phase_at_its_offset():
-    """Each nonzero of a stack of band matrices sits at its offset ``j - i``; an all-zero
-    matrix keeps its main diagonal (a vector field of width zero cannot exist)."""
+    """Each nonzero of a stack of band matrices sits at its offset ``j - i``, for every
+    row or per row type ``i % period``; an all-zero matrix has no offsets and values of
+    width 1 (a vector field of width zero cannot exist)."""
     rng = np.random.default_rng(0)
-    band = np.zeros((2, 7, 2 * BW + 1))
-    band[0, :, BW - 3] = rng.normal(size=7)
-    band[1, 2:, BW + 5] = rng.normal(size=5)
+    band = np.zeros((2, 8, 2 * BW + 1))
+    band[0, :, BW - 3] = rng.normal(size=8)
+    band[1, 2:, BW + 5] = rng.normal(size=6)
+    band[1, 1::2, BW + 1] = rng.normal(size=4)  # odd rows only
     offsets, vals = diagonals(band)
-    assert offsets == (-3, 5)
-    np.testing.assert_array_equal(vals, band[..., [BW - 3, BW + 5]])
-    assert diagonals(np.zeros((3, 2 * BW + 1)))[0] == (0,)
+    assert offsets == ((-3, 1, 5),)
+    np.testing.assert_array_equal(vals, band[..., [BW - 3, BW + 1, BW + 5]])
+    offsets, vals = diagonals(band, period=2)
+    assert offsets == ((-3, 5), (-3, 1, 5))
+    np.testing.assert_array_equal(vals[:, 0::2], np.pad(band[:, 0::2][..., [BW - 3, BW + 5]],
+                                                        ((0, 0), (0, 0), (0, 1))))  # fmt: skip
+    np.testing.assert_array_equal(vals[:, 1::2], band[:, 1::2][..., [BW - 3, BW + 1, BW + 5]])
+    offsets, vals = diagonals(np.zeros((3, 2 * BW + 1)))
+    assert offsets == ((),) and vals.shape == (3, 1) and not vals.any()
+    with pytest.raises(ValueError, match="periods"):
+        diagonals(band, period=3)
 
 
 @pytest.mark.parametrize(
@@ -193,6 +203,25 @@ def test_realisation_is_bit_identical_in_any_batch():
     assert alone == seven[5] == full[5] == full1[5]  # exact float equality
     assert all(full[i] == full1[i] for i in range(64))
     assert len({m["contact_force_max"] for m in full.values()}) == 64  # they do differ
+
+
+def test_per_dof_type_diagonals_give_the_same_bits():
+    """Each DOF type's own diagonals skip only exact zeros of the shared ones, in the same
+    order: the same metrics and records to the last bit (so a resume may switch)."""
+    sc = Scenario.from_config(tmem.load_config([*SHORT, "irregularity=chinese"]))
+    profiles = sc.profiles(0, range(LANES))
+    out = {
+        kind: engine_for(sc.model, sc.plan, profiles[0], frames=FRAMES, diagonals=kind).run(
+            range(LANES), profiles
+        )
+        for kind in ("shared", "per_dof_type")
+    }
+    shared, typed = out["shared"], out["per_dof_type"]
+    assert typed.metrics == shared.metrics
+    for name in ("contact_force", "rail_under_wheel", "frames", "carbody_acceleration"):
+        assert np.array_equal(getattr(typed.records[0], name), getattr(shared.records[0], name))
+    for layer, z in shared.records[0].final_deflection.items():
+        assert np.array_equal(typed.records[0].final_deflection[layer], z)
 
 
 @pytest.mark.slow  # 40 s of f32 kernels

@@ -38,6 +38,7 @@ CASES = [
     (["speed_kmh=fast"], "speed_kmh=fast", "could not be converted to Float"),
     (["-m", "speed_kmh=fast,200"], "speed_kmh=fast", "could not be converted to Float"),
     (["track.pads=sleepers"], "track.pads='sleepers'", "one of discrete, continuous"),
+    (["solver.diagonals=typed"], "solver.diagonals='typed'", "one of shared, per_dof_type"),
     (["statistics.confidence=1.5"], "statistics.confidence=1.5", "in (0, 1)"),
     (["seed=99999999999999999999999"], "seed=99999999999999999999999", "0..9223372036854775807"),
     (["simulation.x_start=inf"], "simulation.x_start=inf", "must be a finite number (m)"),

@@ -20,7 +20,8 @@ from omegaconf import DictConfig, OmegaConf
 #: Override keys (and key prefixes) that are not coordinates of a grid point: they say
 #: how many realisations, which stream, how to reduce or how to run, not what is simulated.
 NOT_GRID = ("hydra", "sweep", "n_realisations", "first_realisation", "seed", "crn", "record",
-            "statistics", "solver.batch_size", "solver.lanes", "solver.threads")  # fmt: skip
+            "statistics", "solver.batch_size", "solver.lanes", "solver.threads",
+            "solver.diagonals")  # fmt: skip
 
 
 def _not_grid(key: str) -> bool:

@@ -46,6 +46,7 @@ from tmem.solve.plan import Plan
 Engine = Literal["batched", "reference"]
 Arch = Literal["cpu", "cuda", "vulkan"]
 Precision = Literal["f64", "f32"]
+Diagonals = Literal["shared", "per_dof_type"]
 Pads = Literal["discrete", "continuous"]
 Beam = Literal["timoshenko", "euler_bernoulli"]
 Boundary = Literal["fixed", "free"]
@@ -76,7 +77,7 @@ class Solver:
     """``solver.*``: longest time step (s) and fewest steps per pad period, Newton
     tolerance (-) and iterations, and how the batched engine runs (realisations per
     batch and per vector block, CPU threads, 0 = all; device; precision of state and
-    matrices)."""
+    matrices; band diagonals shared by every row or each DOF type's own, the same bits)."""
 
     dt_max: float
     steps_per_pad: int
@@ -87,6 +88,7 @@ class Solver:
     threads: int
     arch: Arch
     precision: Precision
+    diagonals: Diagonals
 
 
 @dataclass(frozen=True)
@@ -478,6 +480,7 @@ def solver(cfg, plan: Plan) -> Solver:
         threads=count(cfg, "solver.threads", 0),
         arch=choice(cfg, "solver.arch", get_args(Arch)),
         precision=choice(cfg, "solver.precision", get_args(Precision)),
+        diagonals=choice(cfg, "solver.diagonals", get_args(Diagonals)),
     )
 
 

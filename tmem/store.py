@@ -36,8 +36,9 @@ from tmem.errors import TmemError, TmemWarning
 from tmem.result import CARBODY, LAYERS, SERIES
 
 #: Keys that may differ between a run and its resume (they do not change the rows; a
-#: dotted key is nested): the thread count gives the same bits (tests/test_batched.py).
-RESUME_FREE = ("hydra", "statistics", "frames", "solver.threads")
+#: dotted key is nested): the thread count and the diagonals give the same bits
+#: (tests/test_batched.py).
+RESUME_FREE = ("hydra", "statistics", "frames", "solver.threads", "solver.diagonals")
 #: Keys added to the config after runs were stored, with the value those runs had.
 LATER_KEYS = {"first_realisation": 0, "sensitivity": None}
 #: What a recording draws around the records, written once per run under ``records/``.

@@ -83,6 +83,7 @@ def batched_engine(scenario: Scenario, n: int, record, profile):
         threads=s.threads or None,
         arch=s.arch,
         precision=s.precision,
+        diagonals=s.diagonals,
         newton_tol=s.newton_tol,
         max_iter=s.newton_max_iter,
         record=tuple(sorted(set(record))),

@@ -16,8 +16,10 @@ the step is computed:
 - ``M``, ``C_q`` and the LU are applied by diagonals: a row's values are one vector
   field element (one address per row), each used diagonal's column offset is compiled in
   (the LU's factors fill 9 of the band's 11 on either side), and the state carries ``BW``
-  zero DOFs beyond both ends, so that no term loads an index or tests the band's ends
-  (README, Performance);
+  zero DOFs beyond both ends, so that no term loads an index or tests the band's ends;
+  ``diagonals="per_dof_type"`` compiles each of a node's six DOF types with its own
+  diagonals (a quarter fewer terms, the same bits, a longer compile; README,
+  Performance);
 - the track's Newmark update of a step is done by the next step's forward pass, a few
   rows ahead of the rows it reads, so the state streams through the core once per step;
 - the irregularity is evaluated at the wheels from each realisation's profile, and the
@@ -36,7 +38,7 @@ from tmem.errors import ConvergenceError
 from tmem.irregularity.synthesis import catmull_rom
 from tmem.metrics import metrics_from_reductions
 from tmem.model import Model
-from tmem.model.track import LAYERS
+from tmem.model.track import DOFS_PER_NODE, LAYERS
 from tmem.result import CARBODY, SERIES, Result
 from tmem.solve.assembly import BW, band_matrices, band_matvec, banded_lu, solve_band
 from tmem.solve.equilibrium import static_equilibrium
@@ -61,6 +63,9 @@ MATRICES = ("lu_diagonals", "m_diagonals", "c_diagonals", "g_track", "z0_track",
 INDICES = ("layer", "rail", "wheel")
 WIDE = ("f0",)
 ROWS = ("lu_diagonals", "m_diagonals", "c_diagonals")
+#: How the band matrices' rows are compiled (``BatchedEngine(diagonals=...)``): every row
+#: with the diagonals any row uses, or each DOF type of a node with its own.
+ROW_PERIOD = {"shared": 1, "per_dof_type": DOFS_PER_NODE}
 #: The Taichi type of a field from the dtype of the numpy array that fills it.
 TI_DTYPE = {np.dtype(np.int32): ti.i32, np.dtype(np.float32): ti.f32, np.dtype(np.float64): ti.f64}
 BODY_ACC = CARBODY.index("carbody_acceleration")
@@ -74,14 +79,23 @@ class BatchOutput:
     records: dict[int, Result]
 
 
-def diagonals(band: np.ndarray) -> tuple[tuple[int, ...], np.ndarray]:
-    """The diagonals of band matrices ``band[..., n, WIDTH]`` that hold a nonzero in some
-    row (of any matrix): their column offsets ``j - i``, ascending, and their values
-    ``[..., n, len(offsets)]`` (zero beyond the matrix's ends, as in band storage); the
-    main diagonal alone if every entry is zero (an undamped track's ``C``)."""
-    used = np.flatnonzero(np.abs(band).reshape(-1, band.shape[-1]).max(axis=0) > 0)
-    used = used if used.size else np.array([BW])
-    return tuple(int(k) - BW for k in used), band[..., used]
+def diagonals(band: np.ndarray, period: int = 1) -> tuple[tuple[tuple[int, ...], ...], np.ndarray]:
+    """The diagonals of band matrices ``band[..., n, WIDTH]`` by row type ``i % period``:
+    per type, the column offsets ``j - i`` (ascending) of the diagonals that hold a
+    nonzero in one of its rows (of any matrix), and their values ``[..., n, most
+    offsets of a type]`` (a row's own first, zero after them and beyond the matrix's
+    ends, as in band storage). A type with no nonzero has no offsets (an undamped
+    track's ``C``); the values keep width 1 (a vector field of width zero cannot be
+    built)."""
+    n = band.shape[-2]
+    if n % period:
+        raise ValueError(f"{n} rows are not whole periods of {period}")
+    used = np.abs(band).reshape(-1, n, band.shape[-1]).max(axis=0) > 0
+    kept = [np.flatnonzero(used[d::period].any(axis=0)) for d in range(period)]
+    values = np.zeros(band.shape[:-1] + (max(1, *(len(k) for k in kept)),))
+    for d, k in enumerate(kept):
+        values[..., d::period, : len(k)] = band[..., d::period, :][..., k]
+    return tuple(tuple(int(j) - BW for j in k) for k in kept), values
 
 
 @ti.data_oriented
@@ -93,7 +107,8 @@ class BatchedEngine:
     are kept, with ``frames`` layer profiles over the window (see
     :meth:`~tmem.solve.plan.Plan.frame_steps`); ``profile_grid = (x0, dx, n)``: the common
     sample grid of the realisations' irregularity profiles (None: smooth rail). Call
-    :meth:`run` with the realisation indices and their profiles.
+    :meth:`run` with the realisation indices and their profiles. ``diagonals``: a key
+    of ``ROW_PERIOD`` (the same bits either way).
     """
 
     def __init__(
@@ -111,8 +126,10 @@ class BatchedEngine:
         record=(),
         frames: int = 0,
         profile_grid: tuple[float, float, int] | None = None,
+        diagonals: str = "shared",
     ):
         init_taichi(arch, precision)
+        self.period = ROW_PERIOD[diagonals]
         self.model, self.plan = model, plan
         self.lanes = lanes
         self.threads = threads or os.cpu_count() or 1
@@ -141,9 +158,9 @@ class BatchedEngine:
         C = np.stack([b[1] for b in bands])
         A = np.stack([b[2] + plan.a0 * M + plan.a1 * b[1] for b in bands])
         host = {}
-        lu_offsets, host["lu_diagonals"] = diagonals(banded_lu(A))
-        m_offsets, host["m_diagonals"] = diagonals(M)
-        c_offsets, host["c_diagonals"] = diagonals(C)
+        lu_offsets, host["lu_diagonals"] = diagonals(banded_lu(A), self.period)
+        m_offsets, host["m_diagonals"] = diagonals(M, self.period)
+        c_offsets, host["c_diagonals"] = diagonals(C, self.period)
         nw = self.nw
         # Vehicle block: dense effective matrix, its inverse, and Y for the wheel DOFs.
         if nw:
@@ -178,7 +195,11 @@ class BatchedEngine:
         for i in range(len(LAYERS)):
             layer[track.layer_dofs(i)] = i
         host["layer"], host["rail"] = layer, model.rail_dofs
+        # The forward pass updates a group of rows before it reads them: the groups that
+        # the products reach beyond the row's own (see track_solve).
+        reach = max(0, *(o for t in m_offsets + c_offsets for o in t))
         statics = {"lu_offsets": lu_offsets, "m_offsets": m_offsets, "c_offsets": c_offsets,
+                   "lead": -(-reach // self.period),
                    "n_points": len(model.rail_dofs),  # wheels, or moving loads
                    "nu": model.vehicle.n_dof if nw else 1}  # fmt: skip
         if nw:
@@ -369,35 +390,41 @@ class BatchedEngine:
     def track_solve(self, b, q, prev):
         """``z_star = A_q^-1 (g_q + M p + C_q s)`` for block ``b``: the products, then
         forward and back substitution with the phase's LU (the engine's unavoidable
-        work). ``prev > 0``: step ``prev``'s Newmark update of the track is still to be
-        done, and the forward pass does it row by row, ``lead`` rows ahead of the rows
+        work), by groups of ``period`` rows (row ``g * period + d`` has type ``d``).
+        ``prev > 0``: step ``prev``'s Newmark update of the track is still to be done,
+        and the forward pass does it group by group, ``lead`` groups ahead of the rows
         it reads (see :meth:`update_track`)."""
         L = ti.static(self.lanes)
-        n = ti.static(self.n)
-        lead = ti.static(max(0, *self.m_offsets, *self.c_offsets))
+        P = ti.static(self.period)
+        groups = ti.static(self.n // self.period)
+        lead = ti.static(self.lead)
         q_prev = self.step_phase[ti.max(prev, 1) - 1]
         rec_prev = self.step_record[ti.max(prev, 1) - 1] >= 0
         # 1. right-hand side and forward substitution (L y = rhs), row by row. Beyond the
         # ends the state is zero and so are the band's values: those terms add 0 * 0.
-        for i in range(-lead, n):
-            if prev > 0 and i + lead < n:
-                self.update_track(b, q_prev, rec_prev, i + lead)
-            if i >= 0:
-                acc = ti.Vector.zero(self.real, L) + self.g_track[q, i]
-                m_row, c_row = self.m_diagonals[i], self.c_diagonals[q, i]
-                for k, offset in ti.static(enumerate(self.m_offsets)):
-                    acc += m_row[k] * self.p_pred[b, i + offset]
-                for k, offset in ti.static(enumerate(self.c_offsets)):
-                    acc += c_row[k] * self.s_pred[b, i + offset]
-                self.z_star[b, i] = self.lower_terms(b, q, i, acc)
+        for g in range(-lead, groups):
+            if prev > 0 and g + lead < groups:
+                for d in ti.static(range(P)):
+                    self.update_track(b, q_prev, rec_prev, (g + lead) * P + d)
+            if g >= 0:
+                for d in ti.static(range(P)):
+                    i = g * P + d
+                    acc = ti.Vector.zero(self.real, L) + self.g_track[q, i]
+                    m_row, c_row = self.m_diagonals[i], self.c_diagonals[q, i]
+                    for k, offset in ti.static(enumerate(self.m_offsets[d])):
+                        acc += m_row[k] * self.p_pred[b, i + offset]
+                    for k, offset in ti.static(enumerate(self.c_offsets[d])):
+                        acc += c_row[k] * self.s_pred[b, i + offset]
+                    self.z_star[b, i] = self.lower_terms(b, q, i, d, acc)
         self.back_substitution(b, q)
 
     @ti.func
-    def lower_terms(self, b, q, i, acc):
-        """``acc - sum_j L_ij y_j`` over the LU's diagonals left of row ``i`` (block
-        ``b``, phase ``q``): row ``i`` of the forward substitution, ``y`` in ``z_star``."""
+    def lower_terms(self, b, q, i, d: ti.template(), acc):
+        """``acc - sum_j L_ij y_j`` over the LU's diagonals left of row ``i`` (of type
+        ``d``; block ``b``, phase ``q``): row ``i`` of the forward substitution, ``y`` in
+        ``z_star``."""
         lu_row = self.lu_diagonals[q, i]
-        for k, offset in ti.static(enumerate(self.lu_offsets)):
+        for k, offset in ti.static(enumerate(self.lu_offsets[d])):
             if ti.static(offset < 0):
                 acc -= lu_row[k] * self.z_star[b, i + offset]
         return acc
@@ -406,15 +433,19 @@ class BatchedEngine:
     def back_substitution(self, b, q):
         """``z_star = U^-1 z_star`` for block ``b`` in phase ``q``: Z*, the track without
         contact forces."""
-        n = ti.static(self.n)
-        for ii in range(n):
-            i = n - 1 - ii
-            lu_row = self.lu_diagonals[q, i]
-            acc = self.z_star[b, i]
-            for k, offset in ti.static(enumerate(self.lu_offsets)):
-                if ti.static(offset > 0):
-                    acc -= lu_row[k] * self.z_star[b, i + offset]
-            self.z_star[b, i] = acc * lu_row[ti.static(self.lu_offsets.index(0))]
+        P = ti.static(self.period)
+        groups = ti.static(self.n // self.period)
+        for gg in range(groups):
+            g = groups - 1 - gg
+            for dd in ti.static(range(P)):
+                d = ti.static(P - 1 - dd)
+                i = g * P + d
+                lu_row = self.lu_diagonals[q, i]
+                acc = self.z_star[b, i]
+                for k, offset in ti.static(enumerate(self.lu_offsets[d])):
+                    if ti.static(offset > 0):
+                        acc -= lu_row[k] * self.z_star[b, i + offset]
+                self.z_star[b, i] = acc * lu_row[ti.static(self.lu_offsets[d].index(0))]
 
     @ti.func
     def vehicle_solve(self, b):

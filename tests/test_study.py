@@ -398,3 +398,25 @@ def test_two_shards_merged_equal_one_run_bit_for_bit(tmp_path):
                          capture_output=True, text=True, timeout=300)  # fmt: skip
     assert bad.returncode == 2 and "overlap those of" in bad.stderr
     assert not (tmp_path / "x").exists()
+
+
+def test_a_run_stored_before_solver_diagonals_loads_and_resumes(tmp_path):
+    """A config stored without ``solver.diagonals`` (runs from before the key) reads as
+    ``shared``, and a run directory holding it accepts a resume with either value (the
+    same bits: tests/test_batched.py)."""
+    import yaml
+    from omegaconf import OmegaConf
+
+    from tmem.config import validated
+    from tmem.store import check_compatible
+
+    plain = OmegaConf.to_container(tmem.load_config([]), resolve=False)
+    old = {**plain, "solver": {k: v for k, v in plain["solver"].items() if k != "diagonals"}}
+    assert validated(old, "old config.yaml").solver.diagonals == "shared"
+    (tmp_path / "batches").mkdir()
+    (tmp_path / "batches" / "batch_00000.parquet").write_bytes(b"")
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump(old))
+    for value in ("shared", "per_dof_type"):
+        check_compatible(tmp_path, {**plain, "solver": {**plain["solver"], "diagonals": value}})
+    with pytest.raises(TmemError, match="different config"):
+        check_compatible(tmp_path, {**plain, "speed_kmh": 250.0})

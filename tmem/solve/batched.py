@@ -404,7 +404,9 @@ class BatchedEngine:
         # ends the state is zero and so are the band's values: those terms add 0 * 0.
         for g in range(-lead, groups):
             if prev > 0 and g + lead < groups:
-                for d in ti.static(range(P)):
+                # A loop, not unrolled: the update is the same for every DOF type, and
+                # unrolled it made the per-type kernel compile a third longer.
+                for d in range(P):
                     self.update_track(b, q_prev, rec_prev, (g + lead) * P + d)
             if g >= 0:
                 for d in ti.static(range(P)):

@@ -3,9 +3,10 @@
 Reference scenario: CRH3 on CRTS II at 200 km/h, Chinese mean spectrum, 20 m lead-in +
 150 m, default time step, on three meshes: the graded default, the uniform mesh and the
 graded mesh on 120 m. Per-step costs are measured on a window of steps of that scenario
-(every step costs the same) and scaled to the full run; the headline configuration also
-runs the full scenario once, and the graded mesh is also timed with each DOF type's own
-diagonals (``solver.diagonals=per_dof_type``).
+(every step costs the same) and scaled to the full run, the fastest of ``REPEATS``
+timings alternating with the floor's; the headline configuration also runs the full
+scenario once, and the graded mesh is also timed with the other form of the band
+diagonals (``solver.diagonals``).
 
     python benchmarks/throughput.py            # prints and writes results/throughput.json
     python benchmarks/throughput.py --quick    # fewer configurations, shorter windows
@@ -28,6 +29,10 @@ from tmem.solve.plan import Plan
 from tmem.solve.reference import ReferenceEngine
 
 HERE = Path(__file__).resolve().parent
+#: Alternate timings of a configuration and of its floor (the fastest of each kept).
+REPEATS = 3
+#: The diagonals each configuration is compared with on the graded mesh.
+OTHER_DIAGONALS = {"shared": "per_dof_type", "per_dof_type": "shared"}
 
 
 @ti.data_oriented
@@ -79,9 +84,7 @@ def memory_per_realisation(eng: BatchedEngine) -> int:
     return int((vec_fields + prof) * itemsize + 3 * 8 * max(eng.nw, 1))
 
 
-def time_batched(
-    model, plan, window, sc, batch, threads, precision, lanes, full=False, diagonals="shared"
-):
+def time_batched(model, plan, window, sc, batch, threads, precision, lanes, diagonals, full=False):
     profs = sc.profiles(0, range(batch))
     grid = profs[0].grid
     eng = FloorEngine(
@@ -98,17 +101,21 @@ def time_batched(
     t0 = time.perf_counter()
     eng.run(list(range(batch)), profs)  # compiles
     compile_s = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    eng.run(list(range(batch)), profs)
-    run_s = time.perf_counter() - t0
     steps = eng.plan.n_steps
-    # Floor: the same number of steps of products + banded solve only.
-    eng.floor_steps(1, 1, eng.n_blocks)
-    t0 = time.perf_counter()
-    for first in range(1, steps + 1, STEPS_PER_LAUNCH):
-        eng.floor_steps(first, min(STEPS_PER_LAUNCH, steps + 1 - first), eng.n_blocks)
-    ti.sync()
-    floor_s = time.perf_counter() - t0
+    eng.floor_steps(1, 1, eng.n_blocks)  # compiles
+    # The run and its floor (the same number of steps of products + banded solve only)
+    # alternately, the fastest of each kept: the machine's speed drifts within minutes.
+    run_times, floor_times = [], []
+    for _ in range(1 if full else REPEATS):
+        t0 = time.perf_counter()
+        eng.run(list(range(batch)), profs)
+        run_times.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        for first in range(1, steps + 1, STEPS_PER_LAUNCH):
+            eng.floor_steps(first, min(STEPS_PER_LAUNCH, steps + 1 - first), eng.n_blocks)
+        ti.sync()
+        floor_times.append(time.perf_counter() - t0)
+    run_s, floor_s = min(run_times), min(floor_times)
     per_step = run_s / steps
     per_real = per_step / batch * plan.n_steps
     return {
@@ -125,6 +132,9 @@ def time_batched(
         "seconds_per_realisation": per_real,
         "core_seconds_per_realisation": per_real * threads,
         "realisations_per_hour": 3600.0 / per_real,
+        "realisations_per_hour_median": 3600.0 * run_s / (float(np.median(run_times)) * per_real),
+        "run_seconds": run_times,
+        "floor_seconds": floor_times,
         "floor_seconds_per_realisation": floor_s / steps / batch * plan.n_steps,
         "ratio_to_floor": run_s / floor_s,
         "memory_per_realisation_bytes": memory_per_realisation(eng),
@@ -165,12 +175,15 @@ def time_mesh(name: str, overrides, quick: bool) -> list[dict]:
             "elements": model.track.n_elements}  # fmt: skip
     print(json.dumps(info))
     first = time_reference(model, plan, sc, ref_steps)
-    configs = [(64, 2, "f64", 16), (64, 2, "f32", 16)]
-    if not quick:
-        configs += [(64, 2, "f64", 32), (128, 2, "f32", 32)]
-    configs = [(*c, "shared") for c in configs]
+    # The defaults and f32 at 32 lanes on every mesh, in the default diagonals; on the
+    # graded mesh also f32 at 16 lanes and f64 at 32, and the headline two in the other
+    # diagonals.
+    default, other = sc.solver.diagonals, OTHER_DIAGONALS[sc.solver.diagonals]
+    configs = [(64, 2, "f64", 16, default), (128, 2, "f32", 32, default)]
+    if name == "graded" and not quick:
+        configs += [(64, 2, "f32", 16, default), (64, 2, "f64", 32, default)]
     if name == "graded":
-        configs += [(64, 2, "f64", 16, "per_dof_type"), (128, 2, "f32", 32, "per_dof_type")]
+        configs += [(64, 2, "f64", 16, other), (128, 2, "f32", 32, other)]
     rows = []
     for batch, threads, precision, lanes, diagonals in configs:
         rows.append(time_batched(model, plan, window, sc, batch, threads, precision, lanes,
@@ -178,7 +191,7 @@ def time_mesh(name: str, overrides, quick: bool) -> list[dict]:
         print({k: rows[-1][k] for k in ("threads", "batch_size", "lanes", "precision", "diagonals",
                                         "realisations_per_hour", "ratio_to_floor")})  # fmt: skip
     if not quick and name == "graded":
-        rows.append(time_batched(model, plan, window, sc, 64, 2, "f64", 16, full=True))
+        rows.append(time_batched(model, plan, window, sc, 64, 2, "f64", 16, default, full=True))
         print("full run", rows[-1]["realisations_per_hour"])
     again = time_reference(model, plan, sc, ref_steps)
     ref = min(first, again, key=lambda r: r["seconds_per_realisation"])
@@ -210,18 +223,19 @@ def main():
     batched = [r for r in rows if r["engine"] == "batched" and not r["full_run"]]
 
     def key(r):
-        return r["precision"], r["lanes"], r["batch_size"]
+        return r["precision"], r["lanes"], r["batch_size"], r["diagonals"]
 
     # Each configuration against the uniform mesh, and each DOF type's own diagonals
     # against the shared ones, in the same run.
     uniform = {key(r): r for r in batched if r["mesh"] == "uniform"}
-    shared = {(r["mesh"], *key(r)): r for r in batched if r["diagonals"] == "shared"}
+    shared = {(r["mesh"], *key(r)[:3]): r for r in batched if r["diagonals"] == "shared"}
     for row in batched:
         rate = row["realisations_per_hour"]
-        if row["diagonals"] == "shared" and key(row) in uniform:
+        if key(row) in uniform:
             row["vs_uniform"] = rate / uniform[key(row)]["realisations_per_hour"]
-        if row["diagonals"] != "shared":
-            row["vs_shared"] = rate / shared[(row["mesh"], *key(row))]["realisations_per_hour"]
+        base = shared.get((row["mesh"], *key(row)[:3]))
+        if row["diagonals"] != "shared" and base:
+            row["vs_shared"] = rate / base["realisations_per_hour"]
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps({"info": info, "runs": rows}, indent=1))
     print(f"wrote {args.out}")

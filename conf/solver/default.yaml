@@ -12,4 +12,4 @@ threads: 0            # CPU threads for the blocks; 0 = all cores
 arch: cpu             # cpu | cuda | vulkan (where Taichi finds the device)
 precision: f64        # f64 | f32 (state and matrices; factorisation always in f64)
 diagonals: shared     # shared | per_dof_type: each DOF type's own band diagonals compiled
-                      # in (steps about 1.2x faster, same bits, compile 2-4x longer)
+                      # in (steps about 1.2x faster, same bits, compile 2-5x longer)

@@ -118,6 +118,7 @@ def time_batched(model, plan, window, sc, batch, threads, precision, lanes, diag
     run_s, floor_s = min(run_times), min(floor_times)
     per_step = run_s / steps
     per_real = per_step / batch * plan.n_steps
+    median_per_real = float(np.median(run_times)) / steps / batch * plan.n_steps
     return {
         "engine": "batched",
         "threads": threads,
@@ -132,7 +133,7 @@ def time_batched(model, plan, window, sc, batch, threads, precision, lanes, diag
         "seconds_per_realisation": per_real,
         "core_seconds_per_realisation": per_real * threads,
         "realisations_per_hour": 3600.0 / per_real,
-        "realisations_per_hour_median": 3600.0 * run_s / (float(np.median(run_times)) * per_real),
+        "realisations_per_hour_median": 3600.0 / median_per_real,
         "run_seconds": run_times,
         "floor_seconds": floor_times,
         "floor_seconds_per_realisation": floor_s / steps / batch * plan.n_steps,

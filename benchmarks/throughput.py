@@ -5,8 +5,8 @@ Reference scenario: CRH3 on CRTS II at 200 km/h, Chinese mean spectrum, 20 m lea
 graded mesh on 120 m. Per-step costs are measured on a window of steps of that scenario
 (every step costs the same) and scaled to the full run, the fastest of ``REPEATS``
 timings alternating with the floor's; the headline configuration also runs the full
-scenario once, and the graded mesh is also timed with the other form of the band
-diagonals (``solver.diagonals``).
+scenario once, and the defaults (the graded mesh's f32 at 32 lanes too) are also timed
+with the other form of the band diagonals (``solver.diagonals``).
 
     python benchmarks/throughput.py            # prints and writes results/throughput.json
     python benchmarks/throughput.py --quick    # fewer configurations, shorter windows
@@ -31,7 +31,7 @@ from tmem.solve.reference import ReferenceEngine
 HERE = Path(__file__).resolve().parent
 #: Alternate timings of a configuration and of its floor (the fastest of each kept).
 REPEATS = 3
-#: The diagonals each configuration is compared with on the graded mesh.
+#: The diagonals the defaults are compared with.
 OTHER_DIAGONALS = {"shared": "per_dof_type", "per_dof_type": "shared"}
 
 
@@ -176,15 +176,16 @@ def time_mesh(name: str, overrides, quick: bool) -> list[dict]:
             "elements": model.track.n_elements}  # fmt: skip
     print(json.dumps(info))
     first = time_reference(model, plan, sc, ref_steps)
-    # The defaults and f32 at 32 lanes on every mesh, in the default diagonals; on the
-    # graded mesh also f32 at 16 lanes and f64 at 32, and the headline two in the other
-    # diagonals.
+    # The defaults and f32 at 32 lanes on every mesh, in the default diagonals, and the
+    # defaults in the other diagonals; on the graded mesh also f32 at 16 lanes and f64 at
+    # 32, and f32 at 32 lanes in the other diagonals.
     default, other = sc.solver.diagonals, OTHER_DIAGONALS[sc.solver.diagonals]
-    configs = [(64, 2, "f64", 16, default), (128, 2, "f32", 32, default)]
+    configs = [(64, 2, "f64", 16, default), (128, 2, "f32", 32, default),
+               (64, 2, "f64", 16, other)]  # fmt: skip
     if name == "graded" and not quick:
         configs += [(64, 2, "f32", 16, default), (64, 2, "f64", 32, default)]
     if name == "graded":
-        configs += [(64, 2, "f64", 16, other), (128, 2, "f32", 32, other)]
+        configs += [(128, 2, "f32", 32, other)]
     rows = []
     for batch, threads, precision, lanes, diagonals in configs:
         rows.append(time_batched(model, plan, window, sc, batch, threads, precision, lanes,
@@ -226,14 +227,17 @@ def main():
     def key(r):
         return r["precision"], r["lanes"], r["batch_size"], r["diagonals"]
 
-    # Each configuration against the uniform mesh, and each DOF type's own diagonals
-    # against the shared ones, in the same run.
+    # Each configuration against the uniform mesh (in its own diagonals, and in the
+    # shared ones: the defaults when issue 11 was filed), and each DOF type's own
+    # diagonals against the shared ones, in the same run.
     uniform = {key(r): r for r in batched if r["mesh"] == "uniform"}
     shared = {(r["mesh"], *key(r)[:3]): r for r in batched if r["diagonals"] == "shared"}
     for row in batched:
         rate = row["realisations_per_hour"]
         if key(row) in uniform:
             row["vs_uniform"] = rate / uniform[key(row)]["realisations_per_hour"]
+        if (base := shared.get(("uniform", *key(row)[:3]))) is not None:
+            row["vs_uniform_shared"] = rate / base["realisations_per_hour"]
         base = shared.get((row["mesh"], *key(row)[:3]))
         if row["diagonals"] != "shared" and base:
             row["vs_shared"] = rate / base["realisations_per_hour"]

@@ -20,8 +20,12 @@ FRAMES = 7  # layer profiles per recorded realisation
 
 
 def engine_for(model, plan, profile, **kw):
+    """An engine of ``LANES`` lanes recording realisation 0, in the shared diagonals
+    unless ``diagonals`` says otherwise: they compile in half the time of the default
+    ones and give the same bits (test_per_dof_type_diagonals_give_the_same_bits)."""
     grid = None if profile is None else profile.grid
     kw.setdefault("batch_size", LANES)
+    kw.setdefault("diagonals", "shared")
     return BatchedEngine(model, plan, lanes=LANES, record=[0], profile_grid=grid, **kw)
 
 
@@ -174,29 +178,30 @@ def test_condensed_newton_step_equals_full_system_newton_step():
 
 
 def test_realisation_is_bit_identical_in_any_batch():
-    """At the default 16 lanes: one block alone with one thread against two threads is
-    the configuration that once differed by 1e-14-1e-12 with fast-math
+    """At the default 16 lanes and diagonals: one block alone with one thread against two
+    threads is the configuration that once differed by 1e-14-1e-12 with fast-math
     (tmem.solve.runtime); then other batch sizes, positions and thread counts."""
     cfg = tmem.load_config(SHORT + ["irregularity=chinese"])
     model, plan = build(cfg)
     lanes = cfg.solver.lanes
-    assert lanes == 16
+    assert lanes == 16 and cfg.solver.diagonals == "per_dof_type"
     profs = Scenario.from_config(cfg).profiles(0, range(64))
     grid = profs[0].grid
-
-    def engine(batch, threads):
-        return BatchedEngine(
-            model, plan, batch_size=batch, lanes=lanes, threads=threads, profile_grid=grid
-        )
 
     def metrics(eng, realisations):
         out = eng.run(realisations, [profs[i] for i in realisations])
         return dict(zip(realisations, out.metrics))
 
-    serial = engine(7, 1)  # three engines: each compiles its kernels (~40 s)
+    # Two engines (each compiles its kernels, about a minute): 7 realisations on one
+    # thread, 64 on two.
+    serial, parallel = (
+        BatchedEngine(model, plan, batch_size=batch, lanes=lanes, threads=threads,
+                      profile_grid=grid, diagonals=cfg.solver.diagonals)
+        for batch, threads in ((7, 1), (64, 2))
+    )  # fmt: skip
     alone = metrics(serial, [5, 9])[5]  # one block, one thread
-    seven = metrics(engine(7, 2), [0, 1, 2, 3, 4, 5, 6])  # one block, two threads
-    full = metrics(engine(64, 2), list(range(64))[::-1])  # reversed: another lane and block
+    seven = metrics(parallel, [0, 1, 2, 3, 4, 5, 6])  # one block, two threads
+    full = metrics(parallel, list(range(64))[::-1])  # reversed: another lane and block
     full1 = {}  # all 64 again, seven at a time on one thread
     for first in range(0, 64, 7):
         full1.update(metrics(serial, list(range(first, min(first + 7, 64)))))

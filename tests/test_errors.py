@@ -12,6 +12,12 @@ from tmem import experiment
 from tmem.config import validated
 from tmem.store import read_config
 
+#: A study of two realisations over 0.2 m, in the shared diagonals (they compile in half
+#: the time of the default ones and give the same bits: tests/test_batched.py).
+TINY = ["simulation.lead_in=0.2", "simulation.travel=0.2", "simulation.ramp=0.1",
+        "solver.lanes=4", "solver.batch_size=4", "solver.diagonals=shared",
+        "n_realisations=2"]  # fmt: skip
+
 CASES = [
     (["track.pad.k=-60e6"], "track.pad.k=-60000000.0", "must be in (0, 1e+16] (N/m per pad)"),
     (["track.subgrade.k=0"], "track.subgrade.k=0.0", "must be in (0, 1e+16]"),
@@ -98,17 +104,15 @@ def test_bad_input_on_the_command_line(case, tmp_path):
 
 
 def test_run_directory_of_another_config_is_refused(tmp_path):
-    tiny = ["simulation.lead_in=0.2", "simulation.travel=0.2", "simulation.ramp=0.1",
-            "solver.lanes=4", "solver.batch_size=4", "n_realisations=2"]  # fmt: skip
-    assert run(tiny, tmp_path).returncode == 0
+    assert run(TINY, tmp_path).returncode == 0
     before = sorted(p.name for p in (tmp_path / "batches").iterdir())
-    proc = run([*tiny, "speed_kmh=250"], tmp_path)
+    proc = run([*TINY, "speed_kmh=250"], tmp_path)
     assert proc.returncode == 2
     line = proc.stderr.strip()
     assert "holds results of a different config" in line and "hydra.run.dir" in line
     assert sorted(p.name for p in (tmp_path / "batches").iterdir()) == before
     # Another thread count gives the same rows: a resume may change it.
-    assert run([*tiny, "solver.threads=1"], tmp_path).returncode == 0
+    assert run([*TINY, "solver.threads=1"], tmp_path).returncode == 0
 
 
 def test_hydra_flags_are_not_taken_for_overrides(tmp_path):
@@ -165,9 +169,7 @@ def summarise(run_dir):
 
 
 def test_summarise_checks_the_stored_config_and_never_resolves_it(tmp_path, monkeypatch):
-    tiny = ["simulation.lead_in=0.2", "simulation.travel=0.2", "simulation.ramp=0.1",
-            "solver.lanes=4", "solver.batch_size=4", "n_realisations=2"]  # fmt: skip
-    assert run(tiny, tmp_path).returncode == 0
+    assert run(TINY, tmp_path).returncode == 0
     stored = (tmp_path / "config.yaml").read_text()
     # A value of the wrong type: one line naming the file and the key.
     (tmp_path / "config.yaml").write_text(stored.replace("speed_kmh: 200.0", "speed_kmh: fast"))

@@ -16,13 +16,17 @@ from tmem.grid import grid_point, stream_seed
 from tmem.scenario import Scenario
 from tmem.study import BatchPlan, BatchRunner, run_study, write_outputs
 
-TINY = [
+#: A short study in small blocks (their kernels compile fast) ...
+SHORT_RUN = [
     "simulation.lead_in=0.5",
     "simulation.travel=1",
     "simulation.ramp=0.5",
     "solver.lanes=4",
     "solver.batch_size=4",
 ]
+#: ... in the shared diagonals: they compile in half the time of the default ones, the
+#: same bits (tests/test_batched.py); the default-study test keeps the default.
+TINY = [*SHORT_RUN, "solver.diagonals=shared"]
 
 
 @pytest.mark.slow  # 65 s; the damaged-batch test resumes in the default run
@@ -148,7 +152,7 @@ def rrd_entities(path) -> str:
 
 def test_default_study_command_line(tmp_path):
     proc = subprocess.run(
-        [sys.executable, "-m", "tmem.experiment", *TINY, "n_realisations=3",
+        [sys.executable, "-m", "tmem.experiment", *SHORT_RUN, "n_realisations=3",
          "simulation.ramp=0.75", f"hydra.run.dir={tmp_path}"],
         capture_output=True, text=True, timeout=600,
     )  # fmt: skip
@@ -305,8 +309,7 @@ def test_common_random_numbers_shrink_the_error_of_a_difference(tmp_path):
 def test_killed_job_resumes_to_the_rows_of_an_uninterrupted_run(tmp_path):
     """SIGKILL a job once its first batch is stored; rerunning the command finishes it
     with exactly the rows of a run that was never interrupted."""
-    args = [*TINY[:3], "simulation.travel=6", "solver.lanes=4", "solver.batch_size=2",
-            "n_realisations=12"]  # fmt: skip
+    args = [*TINY, "simulation.travel=6", "solver.batch_size=2", "n_realisations=12"]
     killed, clean = tmp_path / "killed", tmp_path / "clean"
     cmd = [sys.executable, "-m", "tmem.experiment", *args, f"hydra.run.dir={killed}"]
     job = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -332,8 +335,8 @@ def test_killed_job_resumes_to_the_rows_of_an_uninterrupted_run(tmp_path):
 def test_interrupted_study_says_how_to_resume(tmp_path):
     """Ctrl-C (SIGINT) after the first batch: one line saying where the stored batches are
     and how to resume, exit status 130, no traceback; the rerun finishes the study."""
-    args = [*TINY[:3], "simulation.travel=6", "solver.lanes=4", "solver.batch_size=2",
-            "n_realisations=12", f"hydra.run.dir={tmp_path}"]  # fmt: skip
+    args = [*TINY, "simulation.travel=6", "solver.batch_size=2", "n_realisations=12",
+            f"hydra.run.dir={tmp_path}"]  # fmt: skip
     cmd = [sys.executable, "-m", "tmem.experiment", *args]
     # As from a terminal: a test run in the background inherits SIGINT ignored.
     job = subprocess.Popen(

@@ -11,5 +11,6 @@ lanes: 16             # realisations per vector block (vectorised across realisa
 threads: 0            # CPU threads for the blocks; 0 = all cores
 arch: cpu             # cpu | cuda | vulkan (where Taichi finds the device)
 precision: f64        # f64 | f32 (state and matrices; factorisation always in f64)
-diagonals: shared     # shared | per_dof_type: each DOF type's own band diagonals compiled
-                      # in (steps about 1.2x faster, same bits, compile 2-5x longer)
+diagonals: per_dof_type  # per_dof_type | shared: each DOF type's own band diagonals
+                         # compiled in (steps 1.2-1.3x faster, same bits, compile 2.5-4x
+                         # longer, once: Taichi's disk cache) or the diagonals any row uses

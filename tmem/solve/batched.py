@@ -17,9 +17,9 @@ the step is computed:
   field element (one address per row), each used diagonal's column offset is compiled in
   (the LU's factors fill 9 of the band's 11 on either side), and the state carries ``BW``
   zero DOFs beyond both ends, so that no term loads an index or tests the band's ends;
-  ``diagonals="per_dof_type"`` compiles each of a node's six DOF types with its own
-  diagonals (a quarter fewer terms, the same bits, a longer compile; README,
-  Performance);
+  ``diagonals="per_dof_type"`` (the default) compiles each of a node's six DOF types
+  with its own diagonals (a quarter fewer terms than ``"shared"``, the same bits, a
+  longer compile; README, Performance);
 - the track's Newmark update of a step is done by the next step's forward pass, a few
   rows ahead of the rows it reads, so the state streams through the core once per step;
 - the irregularity is evaluated at the wheels from each realisation's profile, and the
@@ -126,7 +126,7 @@ class BatchedEngine:
         record=(),
         frames: int = 0,
         profile_grid: tuple[float, float, int] | None = None,
-        diagonals: str = "shared",
+        diagonals: str = "per_dof_type",
     ):
         init_taichi(arch, precision)
         self.period = ROW_PERIOD[diagonals]

@@ -528,9 +528,9 @@ class BatchedEngine:
         ds = ti.Vector.zero(ti.f64, nw)
         F = ti.Vector.zero(ti.f64, nw)
         for j in ti.static(range(nw)):
-            z = 0.0
+            z = ti.cast(0.0, self.real)  # in f32 rounded as the state is
             if ti.static(self.irregular):
-                z = wramp * self.catmull_rom(r, xs + self.r_wheel[j])
+                z = ti.cast(wramp * self.catmull_rom(r, xs + self.r_wheel[j]), self.real)
             self.z_wheel_r[r, j] = z
             ds[j] = self.delta_free[r, j] + z
             F[j] = self.force_r[r, j]
@@ -552,10 +552,9 @@ class BatchedEngine:
         vectors."""
         L = ti.static(self.lanes)
         for j in ti.static(range(self.nw)):
-            self.force[b, j] = ti.Vector([self.force_r[b * L + l, j] for l in ti.static(range(L))])
-            self.z_wheel[b, j] = ti.Vector(
-                [self.z_wheel_r[b * L + l, j] for l in ti.static(range(L))]
-            )
+            force = ti.Vector([self.force_r[b * L + l, j] for l in ti.static(range(L))])
+            z = ti.Vector([self.z_wheel_r[b * L + l, j] for l in ti.static(range(L))])
+            self.force[b, j], self.z_wheel[b, j] = ti.cast(force, self.real), ti.cast(z, self.real)
 
     @ti.func
     def deviation(self, b, q, i):

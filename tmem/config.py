@@ -130,7 +130,7 @@ class SolverConfig:
     threads: int = MISSING
     arch: str = MISSING
     precision: str = MISSING
-    diagonals: str = "shared"  # a default: runs stored before the key still load
+    diagonals: str = "shared"  # runs stored before the key ran shared; conf: per_dof_type
 
 
 @dataclass

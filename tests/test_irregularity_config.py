@@ -44,8 +44,12 @@ def test_percentile_scales_variance():
     p90 = irr.sample(
         source("irregularity=chinese", "irregularity.percentile=90"), 512, 0.125, 0, 0
     )[1]
-    # Same phases, spectrum times -ln(0.1): amplitudes scale by its square root.
-    np.testing.assert_allclose(p90, base * np.sqrt(-np.log(0.1)), rtol=1e-12)
+    # Same phases, spectrum times -ln(0.1): amplitudes scale by its square root. The two
+    # inverse FFTs round differently, by ~1e-16 of the profile's scale on every sample:
+    # relative to the scale, not to each sample (a sample near a zero crossing, e.g.
+    # -2.3e-7 m against 6e-4 m, would carry 1e-12 relative on some machines).
+    expected = base * np.sqrt(-np.log(0.1))
+    np.testing.assert_allclose(p90, expected, rtol=0, atol=1e-12 * np.max(np.abs(expected)))
 
 
 def test_tabulated_spectrum_reproduces_chinese(tmp_path):

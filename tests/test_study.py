@@ -94,8 +94,10 @@ def test_study_rows_agree_between_engines(tmp_path, irregularity):
         assert batched["contact_force_max"].nunique() == 1
     records = [pd.read_parquet(tmp_path / e / "records" / "realisation_00001.parquet")
                for e in ("batched", "reference")]  # fmt: skip
-    np.testing.assert_allclose(records[1]["contact_force_1"], records[0]["contact_force_1"],
-                               rtol=1e-9)  # fmt: skip
+    # Relative to the force's scale: it crosses zero where a wheel lifts off.
+    force = records[0]["contact_force_1"]
+    np.testing.assert_allclose(records[1]["contact_force_1"], force, rtol=1e-9,
+                               atol=1e-9 * force.abs().max())  # fmt: skip
 
 
 def test_damaged_batch_is_named_and_computed_again(tmp_path):

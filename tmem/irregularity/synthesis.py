@@ -133,7 +133,9 @@ def synthesise_record(
     x = dx * np.arange(n)
     if method == "ifft":
         X = (n / 2.0) * amp * np.exp(1j * theta)  # |X_k| = N sqrt(P_k / 2)
-        z = np.fft.irfft(X, n=n, axis=-1)
+        # One transform per realisation: a batched transform may take another vector
+        # path through the FFT library, so a row's bits would depend on the batch.
+        z = np.stack([np.fft.irfft(row, n=n) for row in X])
     elif method == "trig":
         k = np.flatnonzero(p > 0)
         arg = 2.0 * np.pi * f[k][None, :] * x[:, None]

@@ -18,8 +18,19 @@ from tmem.scenario import Scenario
 
 __all__ = ["CONFIG_DIR", "Result", "Scenario", "load_config", "simulate", "simulate_batch"]
 
+
+def _config_dir() -> Path:
+    """``tmem/conf`` in an installed package (the wheel carries the repository's ``conf/``
+    there), else the repository's ``conf/`` (a source checkout or an editable install)."""
+    here = Path(__file__).resolve().parent
+    for d in (here / "conf", here.parent / "conf"):
+        if (d / "config.yaml").is_file():
+            return d
+    raise ImportError(f"tmem: no conf/config.yaml in {here} or beside it: reinstall tmem")
+
+
 #: The package's Hydra configuration directory.
-CONFIG_DIR = Path(__file__).resolve().parent.parent / "conf"
+CONFIG_DIR = _config_dir()
 
 
 def load_config(overrides: list[str] | None = None, hydra: bool = False) -> DictConfig:

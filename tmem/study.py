@@ -101,11 +101,18 @@ def batched_engine(scenario: Scenario, n: int, record, profile):
             return engine
         except ValueError:
             pass
+    close_engine()
+    _LAST_ENGINE[key] = BatchedEngine(scenario.model, scenario.plan, **settings)
+    return _LAST_ENGINE[key]
+
+
+def close_engine() -> None:
+    """Free the engine that :func:`batched_engine` keeps for the next scenario of its
+    shape (its fields; the next engine then starts a fresh Taichi program:
+    :func:`tmem.solve.runtime.init_taichi`)."""
     for old in _LAST_ENGINE.values():
         old.close()
     _LAST_ENGINE.clear()
-    _LAST_ENGINE[key] = BatchedEngine(scenario.model, scenario.plan, **settings)
-    return _LAST_ENGINE[key]
 
 
 def reference_engine(scenario: Scenario):

@@ -19,7 +19,7 @@ the step is computed:
   zero DOFs beyond both ends, so that no term loads an index or tests the band's ends;
   ``diagonals="per_dof_type"`` (the default) compiles each of a node's six DOF types
   with its own diagonals (a quarter fewer terms than ``"shared"``, the same bits, a
-  longer compile; README, Performance);
+  longer compile; docs/performance.md);
 - the track's Newmark update of a step is done by the next step's forward pass, a few
   rows ahead of the rows it reads, so the state streams through the core once per step;
 - the irregularity is evaluated at the wheels from each realisation's profile, and the
@@ -44,7 +44,7 @@ from tmem.solve.assembly import BW, band_matrices, band_matvec, banded_lu, solve
 from tmem.solve.equilibrium import static_equilibrium
 from tmem.solve.newton import newton_change
 from tmem.solve.plan import NEWMARK_BETA, Plan
-from tmem.solve.runtime import init_taichi
+from tmem.solve.runtime import init_taichi, release
 
 CPU_CHUNK = 512
 #: Steps per kernel launch (bounds the wait for a KeyboardInterrupt to about a second).
@@ -128,7 +128,7 @@ class BatchedEngine:
         profile_grid: tuple[float, float, int] | None = None,
         diagonals: str = "per_dof_type",
     ):
-        init_taichi(arch, precision)
+        init_taichi(arch, precision, engine=self)
         self.period = ROW_PERIOD[diagonals]
         self.model, self.plan = model, plan
         self.lanes = lanes
@@ -355,6 +355,7 @@ class BatchedEngine:
         if self._tree is not None:
             self._tree.destroy()
             self._tree = None
+        release(self)
 
     def _set_profiles(self, profiles):
         """Store each lane's profile samples (on the grid given at construction)."""

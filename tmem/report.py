@@ -38,8 +38,10 @@ def _cell(value) -> str:
 
 
 def _save(fig, path: Path) -> None:
+    """Every figure is laid out by matplotlib's constrained layout, which fits its labels:
+    no ``bbox_inches="tight"`` (a second layout pass, a third of a report's time)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write(path, lambda p: fig.savefig(p, dpi=110, bbox_inches="tight"))
+    atomic_write(path, lambda p: fig.savefig(p, dpi=110))
     plt.close(fig)
 
 
@@ -162,7 +164,9 @@ def _records_section(run_dir: Path, records: dict) -> list[str]:
     rail = [c for c in frame.columns if c.startswith("rail_under_wheel_")]
     panels = [(force, 1e-3, "contact force (kN)"), (rail, 1e3, "rail under wheel (mm)")]
     panels = [p for p in panels if p[0]]
-    fig, axes = plt.subplots(len(panels), 1, figsize=(9, 2.6 * len(panels)), squeeze=False)
+    fig, axes = plt.subplots(
+        len(panels), 1, figsize=(9, 2.6 * len(panels)), squeeze=False, layout="constrained"
+    )
     for ax, (cols, scale, label) in zip(axes[:, 0], panels):
         for c in cols:
             ax.plot(frame["t"], frame[c] * scale, lw=0.7, label=c.rsplit("_", 1)[1])

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from shapes import FRAMES, LANES, SHORT
 
 import tmem
 from tmem.irregularity import Profile
@@ -13,10 +14,6 @@ from tmem.solve.batched import BatchedEngine, diagonals
 from tmem.solve.equilibrium import static_equilibrium
 from tmem.solve.plan import Plan
 from tmem.solve.reference import ReferenceEngine
-
-SHORT = ["simulation.lead_in=1", "simulation.travel=2", "simulation.ramp=0.5"]
-LANES = 4  # small blocks compile fast; the arithmetic per lane is the same for any width
-FRAMES = 7  # layer profiles per recorded realisation
 
 
 def engine_for(model, plan, profile, **kw):
@@ -177,14 +174,29 @@ def test_condensed_newton_step_equals_full_system_newton_step():
     assert np.max(np.abs(y - y_ref)) < 1e-10 * np.max(np.abs(y_ref))
 
 
-def test_realisation_is_bit_identical_in_any_batch():
-    """At the default 16 lanes and diagonals: one block alone with one thread against two
-    threads is the configuration that once differed by 1e-14-1e-12 with fast-math
-    (tmem.solve.runtime); then other batch sizes, positions and thread counts."""
-    cfg = tmem.load_config(SHORT + ["irregularity=chinese"])
+@pytest.mark.parametrize(
+    "diagonals",
+    [
+        "shared",
+        pytest.param(
+            "per_dof_type",
+            marks=pytest.mark.slow(
+                reason="its two 16-lane engines compile for 2 minutes; the default run checks "
+                "the same invariance in the shared diagonals, which give the same bits "
+                "(test_per_dof_type_diagonals_give_the_same_bits)"
+            ),
+        ),
+    ],
+)
+def test_realisation_is_bit_identical_in_any_batch(diagonals):
+    """At the default 16 lanes: one block alone with one thread against two threads is
+    the configuration that once differed by 1e-14-1e-12 with fast-math
+    (tmem.solve.runtime); then other batch sizes, positions and thread counts. In both
+    forms of the diagonals (the default, per DOF type, under ``-m slow``)."""
+    cfg = tmem.load_config(SHORT + ["irregularity=chinese", f"solver.diagonals={diagonals}"])
     model, plan = build(cfg)
     lanes = cfg.solver.lanes
-    assert lanes == 16 and cfg.solver.diagonals == "per_dof_type"
+    assert lanes == 16 and tmem.load_config([]).solver.diagonals == "per_dof_type"
     profs = Scenario.from_config(cfg).profiles(0, range(64))
     grid = profs[0].grid
 
@@ -192,8 +204,8 @@ def test_realisation_is_bit_identical_in_any_batch():
         out = eng.run(realisations, [profs[i] for i in realisations])
         return dict(zip(realisations, out.metrics))
 
-    # Two engines (each compiles its kernels, about a minute): 7 realisations on one
-    # thread, 64 on two.
+    # Two engines (each compiles its kernels: 20-25 s shared, about a minute per DOF
+    # type): 7 realisations on one thread, 64 on two.
     serial, parallel = (
         BatchedEngine(model, plan, batch_size=batch, lanes=lanes, threads=threads,
                       profile_grid=grid, diagonals=cfg.solver.diagonals)
@@ -229,7 +241,7 @@ def test_per_dof_type_diagonals_give_the_same_bits():
         assert np.array_equal(typed.records[0].final_deflection[layer], z)
 
 
-@pytest.mark.slow  # 40 s of f32 kernels
+@pytest.mark.slow(reason="40 s of f32 kernels to compile for one comparison")
 def test_f32_metrics_agree_with_f64():
     cfg = tmem.load_config(SHORT + ["irregularity=chinese"])
     scenario = Scenario.from_config(cfg)
@@ -242,7 +254,7 @@ def test_f32_metrics_agree_with_f64():
 
 
 #: f32 state and matrices (factorised in f64): the agreement achieved on the force and
-#: deflection metrics, stated in the README.
+#: deflection metrics, stated in docs/performance.md.
 F32_TOLERANCE = 1e-3
 
 
@@ -287,9 +299,11 @@ def test_an_engine_loaded_with_another_model_integrates_it_bit_for_bit():
     )
     profiles = first.profiles(0, range(LANES))
     kw = {"frames": FRAMES}
+    # The fresh engine first, gone before the other is built: one engine at a time, so
+    # both find their kernels in Taichi's cache (tmem.solve.runtime.init_taichi).
+    fresh = engine_for(other.model, other.plan, profiles[0], **kw).run(range(LANES), profiles)
     engine = engine_for(first.model, first.plan, profiles[0], **kw)
     before = engine.run(range(LANES), profiles)
-    fresh = engine_for(other.model, other.plan, profiles[0], **kw).run(range(LANES), profiles)
     engine.load(other.model)
     loaded = engine.run(range(LANES), profiles)
     assert loaded.metrics == fresh.metrics and loaded.metrics != before.metrics

@@ -34,10 +34,12 @@ def undamped_model_at_rest(graded: bool):
     return Model(track, vehicle=veh, contact=contact)
 
 
-def energy(model, K, Z, Vel):
+def energy(model, M, K, Z, Vel):
+    """Kinetic, strain and contact energy less the work of gravity (J); ``M`` and ``K``
+    the model's matrices (``model.M`` assembles anew on every access)."""
     delta = model.compression(Z, np.zeros(model.n_wheels))
     return (
-        0.5 * Vel @ (model.M @ Vel)
+        0.5 * Vel @ (M @ Vel)
         + 0.5 * Z @ (K @ Z)
         - model.f_static @ Z
         + model.contact.energy(delta).sum()
@@ -51,6 +53,7 @@ def test_free_vibration_conserves_energy(graded):
     assert plan.n_steps == 10_000
     engine = ReferenceEngine(model, plan)
     _, K = model.CK(0.0)
+    M = model.M
     assert abs(K - K.T).max() < 1e-6 * abs(K).max()  # V = 0: no convective terms
     Z0 = engine.Z0
     u = np.zeros_like(Z0)  # the engine's state: deviation from static equilibrium
@@ -61,13 +64,13 @@ def test_free_vibration_conserves_energy(graded):
     Vel[model.n_track :] *= 25
     Acc = np.zeros_like(u)  # consistent: static equilibrium and no damping
     z = np.zeros(model.n_wheels)
-    e0 = energy(model, K, Z0, Vel)
-    kinetic0 = 0.5 * Vel @ (model.M @ Vel)
+    e0 = energy(model, M, K, Z0, Vel)
+    kinetic0 = 0.5 * Vel @ (M @ Vel)
     drift = 0.0
     for n in range(1, plan.n_steps + 1):
         u, Vel, Acc, F = engine.step(n, u, Vel, Acc, z)
         assert F.min() > 0
-        drift = max(drift, abs(energy(model, K, Z0 + u, Vel) - e0))
+        drift = max(drift, abs(energy(model, M, K, Z0 + u, Vel) - e0))
     # Trapezoidal rule on a linear system: E is an exact invariant; what remains is
     # round-off of the sparse solves accumulated over 1e4 steps (seen: 1.6e-13 |E|,
     # 4e-10 of the initial kinetic energy). Any algorithmic dissipation or gain would

@@ -1,22 +1,20 @@
 """User mistakes end with one line naming the key, the value and what is valid, exit
 status 2, no traceback, and the run directory left as it was."""
 
+import shutil
 import subprocess
 import sys
-import warnings
 from pathlib import Path
 
 import pytest
+import shapes
 
-from tmem import experiment
+import tmem.summarise
 from tmem.config import validated
 from tmem.store import read_config
 
-#: A study of two realisations over 0.2 m, in the shared diagonals (they compile in half
-#: the time of the default ones and give the same bits: tests/test_batched.py).
-TINY = ["simulation.lead_in=0.2", "simulation.travel=0.2", "simulation.ramp=0.1",
-        "solver.lanes=4", "solver.batch_size=4", "solver.diagonals=shared",
-        "n_realisations=2"]  # fmt: skip
+#: A study of two realisations of the tests' tiny shape.
+TINY = [*shapes.TINY, "n_realisations=2"]
 
 CASES = [
     (["track.pad.k=-60e6"], "track.pad.k=-60000000.0", "must be in (0, 1e+16] (N/m per pad)"),
@@ -78,17 +76,10 @@ def check_one_line(code, stderr, key, valid):
 
 
 @pytest.mark.parametrize("args, key, valid", CASES, ids=[" ".join(c[0]) for c in CASES])
-def test_bad_input_gives_one_line(args, key, valid, tmp_path, capsys, monkeypatch):
-    """In this process (a command costs seconds of imports): every case is refused by
-    the check before Hydra starts a job, which would otherwise run here."""
-    monkeypatch.setattr(experiment, "main", lambda: pytest.fail("the check let it pass"))
-    monkeypatch.setattr(sys, "argv", list(sys.argv))
-    monkeypatch.setattr(warnings, "showwarning", warnings.showwarning)
-    with pytest.raises(SystemExit) as stop:
-        experiment.cli([*args, f"hydra.run.dir={tmp_path}", f"hydra.sweep.dir={tmp_path}"])
-    out = capsys.readouterr()
-    check_one_line(stop.value.code, out.err, key, valid)
-    assert "Traceback" not in out.out
+def test_bad_input_gives_one_line(args, key, valid, tmp_path, refused):
+    """Every case is refused by the check before Hydra starts a job."""
+    code, out = refused([*args, f"hydra.run.dir={tmp_path}", f"hydra.sweep.dir={tmp_path}"])
+    check_one_line(code, out.err, key, valid)
     # A refused run leaves the run directory as it found it (here: empty).
     assert list(tmp_path.iterdir()) == []
 
@@ -103,8 +94,18 @@ def test_bad_input_on_the_command_line(case, tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_run_directory_of_another_config_is_refused(tmp_path):
-    assert run(TINY, tmp_path).returncode == 0
+@pytest.fixture(scope="module")
+def tiny_study(tmp_path_factory):
+    """A tiny study run from the command line, once; a test that changes it copies it."""
+    path = tmp_path_factory.mktemp("tiny") / "run"
+    proc = run(TINY, path)
+    assert proc.returncode == 0, proc.stderr
+    return path
+
+
+@pytest.mark.xdist_group("tiny_study")  # one worker runs the module fixture once
+def test_run_directory_of_another_config_is_refused(tmp_path, tiny_study):
+    tmp_path = Path(shutil.copytree(tiny_study, tmp_path / "run"))
     before = sorted(p.name for p in (tmp_path / "batches").iterdir())
     proc = run([*TINY, "speed_kmh=250"], tmp_path)
     assert proc.returncode == 2
@@ -130,16 +131,13 @@ RUN_DIRS = [
 
 
 @pytest.mark.parametrize("target, key, message", RUN_DIRS)
-def test_run_directory_that_cannot_be_made_is_refused(tmp_path, target, key, message):
+def test_run_directory_that_cannot_be_made_is_refused(tmp_path, target, key, message, refused):
     (tmp_path / "a_file").write_text("not a directory")
     path = target if target.startswith("/") else str(tmp_path / target)
     args = ["-m", "speed_kmh=200,250"] if key == "hydra.sweep.dir" else []
-    proc = subprocess.run(
-        [sys.executable, "-m", "tmem.experiment", *args, f"{key}={path}"],
-        capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
-    assert proc.returncode == 2, proc.stderr
-    lines = proc.stderr.strip().splitlines()
+    code, out = refused([*args, f"{key}={path}"])
+    assert code == 2, out.err
+    lines = out.err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"tmem: error: {key}=") and message in lines[0]
     assert (tmp_path / "a_file").read_text() == "not a directory"
     assert not Path("/proc/tmem-run").exists()
@@ -163,13 +161,18 @@ def test_non_convergence_names_the_key_and_leaves_nothing(tmp_path):
     assert not run_dir.exists()
 
 
-def summarise(run_dir):
-    return subprocess.run([sys.executable, "-m", "tmem.summarise", str(run_dir)],
-                          capture_output=True, text=True, timeout=300)  # fmt: skip
+@pytest.mark.xdist_group("tiny_study")
+def test_summarise_checks_the_stored_config_and_never_resolves_it(
+    tmp_path, monkeypatch, capsys, tiny_study
+):
+    """``python -m tmem.summarise RUN_DIR`` in this process (its ``main``)."""
+    tmp_path = Path(shutil.copytree(tiny_study, tmp_path / "run"))
 
+    def summarise(run_dir):
+        code = tmem.summarise.main([str(run_dir)])
+        out = capsys.readouterr()
+        return subprocess.CompletedProcess([], code, out.out, out.err)
 
-def test_summarise_checks_the_stored_config_and_never_resolves_it(tmp_path, monkeypatch):
-    assert run(TINY, tmp_path).returncode == 0
     stored = (tmp_path / "config.yaml").read_text()
     # A value of the wrong type: one line naming the file and the key.
     (tmp_path / "config.yaml").write_text(stored.replace("speed_kmh: 200.0", "speed_kmh: fast"))

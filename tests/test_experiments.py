@@ -7,12 +7,14 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
-from test_study import TINY
+from shapes import TINY
 
 ROOT = Path(__file__).resolve().parents[1]
-#: Each command builds and compiles its own engines (45-100 s apiece on 2 cores): with the
-#: studies' other long runs under ``pytest -m slow``, outside the Quickstart's ``pytest``.
-pytestmark = pytest.mark.slow
+#: With the studies' other long runs under ``pytest -m slow``, outside the Quickstart's
+#: ``pytest``.
+pytestmark = pytest.mark.slow(
+    reason="each command builds and compiles its own engines, 45-100 s apiece on 2 cores"
+)
 
 
 def test_thesis_ch7_commands_run_and_resume(tmp_path):

@@ -1,6 +1,5 @@
 """Irregularity config group, the sample() API and its one-line errors."""
 
-import subprocess
 import sys
 
 import numpy as np
@@ -134,19 +133,14 @@ def test_malformed_csv_names_file_and_line(tmp_path, name, text, kind, message):
     assert str(path) in str(err.value) and message in str(err.value)
 
 
-def test_cli_reports_irregularity_errors_in_one_line(tmp_path):
+def test_cli_reports_irregularity_errors_in_one_line(tmp_path, refused):
+    """Through the command line's check, in this process (conftest.refused)."""
     for args, expect in [
         (["irregularity=measured", f"irregularity.path={tmp_path}/missing.csv"], "file not found"),
         (["irregularity=chinese", "irregularity.percentile=150"], "irregularity.percentile"),
         (["irregularity=swiss"], "Could not find 'irregularity/swiss'"),
         (["irregularity=measured", f"irregularity.path={sys.executable}"], "not a readable text"),
     ]:
-        proc = subprocess.run(
-            [sys.executable, "-m", "tmem.experiment", *args, f"hydra.run.dir={tmp_path}"],
-            capture_output=True,
-            text=True,
-            timeout=120,
-        )
-        assert proc.returncode == 2
-        assert len(proc.stderr.strip().splitlines()) == 1 and expect in proc.stderr
-        assert "Traceback" not in proc.stderr
+        code, out = refused([*args, f"hydra.run.dir={tmp_path}"])
+        assert code == 2
+        assert len(out.err.strip().splitlines()) == 1 and expect in out.err

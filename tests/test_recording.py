@@ -7,15 +7,14 @@ import numpy as np
 import pandas as pd
 import pytest
 from rerun.chunk import RrdReader
-from test_study import TINY, experiment
+from shapes import FRAMES, TINY
+from test_study import experiment
 
 import tmem
 from tmem.metrics import HEADLINE
 from tmem.scenario import Scenario
 from tmem.study import BatchRunner, run_study
 from tmem.viz.recording import IRREGULARITY_SCALE, TRACK_SCALE, sweep_axis
-
-FRAMES = 6
 
 
 def read_rrd(path) -> tuple[dict, list[str]]:
@@ -54,6 +53,7 @@ def study(tmp_path_factory):
     return scenario, run_dir, read_rrd(run_dir / "recording.rrd")
 
 
+@pytest.mark.xdist_group("recorded_study")  # one worker runs the fixture once
 def test_study_recording_entities_and_blueprint(study):
     scenario, run_dir, (data, blueprint) = study
     for r in (0, 3):
@@ -76,6 +76,7 @@ def test_study_recording_entities_and_blueprint(study):
         assert name in joined, name
 
 
+@pytest.mark.xdist_group("recorded_study")  # one worker runs the fixture once
 def test_study_recording_series_equal_the_stored_records(study):
     scenario, run_dir, (data, _) = study
     plan = scenario.plan
@@ -100,6 +101,7 @@ def test_study_recording_series_equal_the_stored_records(study):
     assert sum(counts) == len(rows) == 5
 
 
+@pytest.mark.xdist_group("recorded_study")  # one worker runs the fixture once
 def test_study_recording_frames_equal_the_engine_profiles(study):
     scenario, run_dir, (data, _) = study
     result = BatchRunner(scenario).run([3]).records[3]

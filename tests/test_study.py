@@ -9,27 +9,17 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from shapes import STUDY, TINY
 
 import tmem
+import tmem.summarise
 from tmem.errors import TmemError, TmemWarning
 from tmem.grid import grid_point, stream_seed
 from tmem.scenario import Scenario
 from tmem.study import BatchPlan, BatchRunner, run_study, write_outputs
 
-#: A short study in small blocks (their kernels compile fast) ...
-SHORT_RUN = [
-    "simulation.lead_in=0.5",
-    "simulation.travel=1",
-    "simulation.ramp=0.5",
-    "solver.lanes=4",
-    "solver.batch_size=4",
-]
-#: ... in the shared diagonals: they compile in half the time of the default ones, the
-#: same bits (tests/test_batched.py); the default-study test keeps the default.
-TINY = [*SHORT_RUN, "solver.diagonals=shared"]
 
-
-@pytest.mark.slow  # 65 s; the damaged-batch test resumes in the default run
+@pytest.mark.slow(reason="65 s; the damaged-batch test resumes in the default run")
 def test_study_stores_batches_and_resumes(tmp_path):
     cfg = tmem.load_config([*TINY, "n_realisations=6"])
     summary = run_study(Scenario.from_config(cfg), tmp_path, progress=False)
@@ -154,15 +144,15 @@ def rrd_entities(path) -> str:
 
 def test_default_study_command_line(tmp_path):
     proc = subprocess.run(
-        [sys.executable, "-m", "tmem.experiment", *SHORT_RUN, "n_realisations=3",
-         "simulation.ramp=0.75", f"hydra.run.dir={tmp_path}"],
+        [sys.executable, "-m", "tmem.experiment", *STUDY, "n_realisations=3",
+         "simulation.ramp=1.25", f"hydra.run.dir={tmp_path}"],
         capture_output=True, text=True, timeout=600,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     # A questionable input is run, with one line saying why it is questionable.
     warning = [line for line in proc.stderr.splitlines() if line.startswith("tmem: warning:")]
     assert warning == [
-        "tmem: warning: simulation.ramp=0.75 m exceeds simulation.lead_in=0.5 m: the first "
+        "tmem: warning: simulation.ramp=1.25 m exceeds simulation.lead_in=1 m: the first "
         "0.25 m recorded see the irregularity still ramping in"
     ]
     # Only tmem's files: no Hydra .hydra/ or log.
@@ -218,6 +208,9 @@ TWO_POINTS = ["+sweep=subgrade", 'hydra.sweeper.params={track.subgrade.k:"20e6,6
               "n_realisations=3"]  # fmt: skip
 
 
+LAUNCHER_REASON = "a sweep of its own, 40-60 s; the basic launcher's runs by default"
+
+
 @pytest.fixture(scope="module")
 def basic_sweep(tmp_path_factory):
     """The two-point sweep on Hydra's basic launcher, run once for the tests that read it
@@ -228,9 +221,16 @@ def basic_sweep(tmp_path_factory):
     return path
 
 
+@pytest.mark.xdist_group("basic_sweep")  # one worker runs the module fixture once
 @pytest.mark.parametrize(
     "launcher",
-    ["basic", *(pytest.param(n, marks=pytest.mark.slow) for n in ("joblib", "submitit_local"))],
+    [
+        "basic",
+        *(
+            pytest.param(n, marks=pytest.mark.slow(reason=LAUNCHER_REASON))
+            for n in ("joblib", "submitit_local")
+        ),
+    ],  # fmt: skip
 )
 def test_two_point_sweep_runs_one_study_per_point(tmp_path, launcher, request):
     if launcher == "basic":
@@ -258,7 +258,8 @@ def test_two_point_sweep_runs_one_study_per_point(tmp_path, launcher, request):
     assert "sweep/base_displacement_max/all" in rrd_entities(tmp_path / "sweep.rrd")
 
 
-def test_summarise_rebuilds_the_sweep_table_from_the_stores(basic_sweep):
+@pytest.mark.xdist_group("basic_sweep")
+def test_summarise_rebuilds_the_sweep_table_from_the_stores(basic_sweep, capsys):
     tmp_path = basic_sweep
     before = pd.read_parquet(tmp_path / "sweep.parquet")
     # The same command again resumes every job (nothing left to compute).
@@ -269,13 +270,12 @@ def test_summarise_rebuilds_the_sweep_table_from_the_stores(basic_sweep):
     pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "sweep.parquet"), before)
     for name in ("sweep.parquet", "sweep.csv", "0/summary.parquet", "1/realisations.parquet"):
         (tmp_path / name).unlink()
-    proc = subprocess.run([sys.executable, "-m", "tmem.summarise", str(tmp_path)],
-                          capture_output=True, text=True, timeout=300)  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
+    # python -m tmem.summarise, in this process.
+    assert tmem.summarise.main([str(tmp_path)]) == 0
     pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "sweep.parquet"), before)
-    bad = subprocess.run([sys.executable, "-m", "tmem.summarise", str(tmp_path / "nope")],
-                         capture_output=True, text=True, timeout=300)  # fmt: skip
-    assert bad.returncode == 2 and "not a directory" in bad.stderr
+    capsys.readouterr()
+    assert tmem.summarise.main([str(tmp_path / "nope")]) == 2
+    assert "not a directory" in capsys.readouterr().err
 
 
 def paired_se(a: pd.DataFrame, b: pd.DataFrame, metric: str) -> float:
@@ -285,7 +285,7 @@ def paired_se(a: pd.DataFrame, b: pd.DataFrame, metric: str) -> float:
     return float(d.std(ddof=1) / np.sqrt(d.size))
 
 
-@pytest.mark.slow  # 90 s: four studies of 16 realisations
+@pytest.mark.slow(reason="90 s: four studies of 16 realisations")
 def test_common_random_numbers_shrink_the_error_of_a_difference(tmp_path):
     """Neighbouring subgrade stiffnesses, 16 realisations each: the irregularity dominates
     the spread of every metric, so sharing it between the points (CRN) cancels most of the
@@ -307,7 +307,7 @@ def test_common_random_numbers_shrink_the_error_of_a_difference(tmp_path):
         assert se[True][metric] < 0.2 * se[False][metric], (metric, se)
 
 
-@pytest.mark.slow  # 65 s; the interrupted-study test resumes in the default run
+@pytest.mark.slow(reason="65 s; the interrupted-study test resumes in the default run")
 def test_killed_job_resumes_to_the_rows_of_an_uninterrupted_run(tmp_path):
     """SIGKILL a job once its first batch is stored; rerunning the command finishes it
     with exactly the rows of a run that was never interrupted."""
@@ -337,8 +337,9 @@ def test_killed_job_resumes_to_the_rows_of_an_uninterrupted_run(tmp_path):
 def test_interrupted_study_says_how_to_resume(tmp_path):
     """Ctrl-C (SIGINT) after the first batch: one line saying where the stored batches are
     and how to resume, exit status 130, no traceback; the rerun finishes the study."""
-    args = [*TINY, "simulation.travel=6", "solver.batch_size=2", "n_realisations=12",
-            f"hydra.run.dir={tmp_path}"]  # fmt: skip
+    # Batches of 2 in the tests' tiny shape (its kernels cached), enough of them that the
+    # signal comes long before the last.
+    args = [*TINY, "solver.batch_size=2", "n_realisations=40", f"hydra.run.dir={tmp_path}"]
     cmd = [sys.executable, "-m", "tmem.experiment", *args]
     # As from a terminal: a test run in the background inherits SIGINT ignored.
     job = subprocess.Popen(
@@ -360,7 +361,7 @@ def test_interrupted_study_says_how_to_resume(tmp_path):
         "command to resume"
     )
     assert experiment(*args).returncode == 0
-    assert len(pd.read_parquet(tmp_path / "realisations.parquet")) == 12
+    assert len(pd.read_parquet(tmp_path / "realisations.parquet")) == 40
 
 
 def test_ray_launcher_runs_a_two_point_sweep(tmp_path):
@@ -373,7 +374,7 @@ def test_ray_launcher_runs_a_two_point_sweep(tmp_path):
     assert table["track.subgrade.k"].tolist() == [20e6, 60e6] and (table["n"] == 3).all()
 
 
-@pytest.mark.slow  # 95-115 s: four studies; keeps CI's 20 minutes (18:58 with it)
+@pytest.mark.slow(reason="95-115 s: four studies, run twice as shards and once whole")
 def test_two_shards_merged_equal_one_run_bit_for_bit(tmp_path):
     """One grid point split in two shards (disjoint realisation ranges, own run
     directories), merged by ``tmem.summarise --merge``: the rows, the summary and the

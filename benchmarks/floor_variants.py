@@ -16,8 +16,8 @@ scenario's graded mesh:
 - ``per DOF type``: the engine's ``diagonals="per_dof_type"``, rows by node, each of the
   six DOF types with its own diagonals compiled in (those with a nonzero in a row of
   that type: 12, 12, 18, 18, 12, 12 damping terms instead of 19 in every row, 6 mass
-  terms instead of 9, 16-18 of the LU's 19). The same bits as the floor; see README,
-  Performance, for what it gains and what it costs in compile time.
+  terms instead of 9, 16-18 of the LU's 19). The same bits as the floor; see
+  docs/performance.md for what it gains and what it costs in compile time.
 
     python benchmarks/floor_variants.py            # writes results/floor_variants.json
 """

@@ -14,7 +14,7 @@ crn: true                 # common random numbers: realisation i has the same pr
                           # grid point of a sweep; false: each point its own stream
 n_realisations: 512       # realisations of the study (its time on 2 cores: README, Quickstart)
 first_realisation: 0      # the study runs realisations first_realisation .. + n_realisations - 1:
-                          # a shard of a larger one (README, "One grid point on many nodes")
+                          # a shard of a larger one (README, "Run one grid point on many nodes")
 engine: batched           # batched (Taichi, many realisations at once) | reference (scipy oracle)
 record: [0]               # realisations whose full time series are kept
 frames: 400               # layer profiles of each recorded realisation over the window (the

@@ -1,6 +1,6 @@
 # @package _global_
 # Sobol sensitivity of the six track parameters over the thesis chapter 7 ranges (uniform),
-# one job per sample of the design: python -m tmem.sensitivity (README, "Sensitivity").
+# one job per sample of the design: python -m tmem.sensitivity (README, "Rank the track parameters").
 sensitivity:
   parameters:             # config key: [low, high] (SI)
     track.pad.k: [20e6, 100e6]         # k1, N/m per pad

@@ -1,0 +1,117 @@
+"""The documentation holds: every relative link resolves, and every ``python -m tmem...``
+command of the README composes (no kernel compile: the config and the scenario gate
+only)."""
+
+import itertools
+import re
+import shlex
+from pathlib import Path
+
+import pytest
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from omegaconf import OmegaConf
+
+import tmem
+from tmem.scenario import Scenario
+from tmem.sensitivity import arguments
+from tmem.sobol import SAMPLE_KEY
+
+ROOT = Path(__file__).resolve().parent.parent
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+#: ``[text](target)`` and ``![alt](target)``, outside code.
+LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
+CODE = re.compile(r"```.*?```|`[^`\n]*`", re.S)
+
+
+def anchors(page: Path) -> set[str]:
+    """GitHub's anchors of the page's headings: lower case, punctuation dropped, spaces
+    as hyphens."""
+    text = CODE.sub("", page.read_text())
+    heads = re.findall(r"^#+\s+(.*)$", text, re.M)
+    return {re.sub(r"[^\w\- ]", "", h.strip().lower()).replace(" ", "-") for h in heads}
+
+
+def links(page: Path):
+    for target in LINK.findall(CODE.sub("", page.read_text())):
+        if not re.match(r"[a-z]+:", target):  # http:, https:, mailto:
+            yield target
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: p.relative_to(ROOT).as_posix())
+def test_every_relative_link_resolves(page):
+    targets = list(links(page))
+    assert targets or page.name != "README.md"
+    for target in targets:
+        path, _, anchor = target.partition("#")
+        file = (page.parent / path).resolve() if path else page
+        assert file.exists(), f"{page.name}: {target} does not exist"
+        if anchor and file.suffix == ".md":
+            assert anchor in anchors(file), f"{page.name}: {target}: no such heading"
+
+
+def readme_commands() -> list[list[str]]:
+    """The argument lists of every ``python -m tmem.X ...`` in README.md, in code blocks
+    or inline code, one per command (``&&`` chains split, comments dropped)."""
+    out = []
+    for code in CODE.findall((ROOT / "README.md").read_text()):
+        for line in code.strip("`").splitlines():
+            for part in line.split("&&"):
+                if "python -m tmem." not in part:
+                    continue
+                words = shlex.split(part, comments=True)
+                if words[:2] == ["python", "-m"] and words[2].startswith("tmem."):
+                    out.append(words[2:])
+    return out
+
+
+COMMANDS = readme_commands()
+
+
+def grid_points(argv: list[str]) -> list[list[str]]:
+    """The config overrides of every grid point of ``python -m tmem.experiment ARGV``: the
+    product of the swept values given with ``-m`` and of those a ``+sweep=`` config sets
+    (``hydra.sweeper.params``); Hydra's own keys are checked by composing them once."""
+    words = [a for a in argv if "=" in a and not a.startswith("-")]
+    own = [a for a in words if not a.startswith(("hydra.", "hydra/"))]
+    parser = OverridesParser.create()
+    first = [
+        f"{o.get_key_element()}={next(iter(o.sweep_string_iterator()))}"
+        if o.is_sweep_override()
+        else text
+        for text, o in zip(own, parser.parse_overrides(own))
+    ]
+    hydra_cfg = tmem.load_config(first + [a for a in words if a not in own], hydra=True)
+    params = OmegaConf.select(hydra_cfg, "hydra.sweeper.params") or {}
+    swept = [f"{k}={v}" for k, v in params.items()]
+    axes = []
+    for text, o in zip(own + swept, parser.parse_overrides(own + swept)):
+        key = o.get_key_element()
+        values = list(o.sweep_string_iterator()) if o.is_sweep_override() else None
+        axes.append([f"{key}={v}" for v in values] if values else [text])
+    return [list(point) for point in itertools.product(*axes)]
+
+
+def test_the_readme_shows_every_command():
+    shown = {argv[0] for argv in COMMANDS}
+    assert shown == {"tmem.experiment", "tmem.sensitivity", "tmem.summarise"}
+
+
+@pytest.mark.parametrize("argv", COMMANDS, ids=" ".join)
+def test_readme_command_composes(argv):
+    module, args = argv[0], argv[1:]
+    if module == "tmem.summarise":
+        # RUN_DIR, or --merge OUT SHARD_DIR SHARD_DIR ... (tmem.summarise's usage).
+        one_run = len(args) == 1 and not args[0].startswith("-")
+        assert one_run or (args[0] == "--merge" and len(args) >= 3), args
+        return
+    if module == "tmem.sensitivity":
+        args = arguments(args)  # the multirun over the design's samples
+        sweep = next(a for a in args if a.startswith(f"{SAMPLE_KEY}="))
+        n = int(re.fullmatch(rf"{SAMPLE_KEY}=range\(0,(\d+)\)", sweep).group(1))
+        # The first and the last sample: every other sets the same keys to values inside
+        # the same ranges, which the design checks itself (tests/test_sobol.py).
+        args = [a for a in args if a != sweep] + [f"{SAMPLE_KEY}=0,{n - 1}"]
+    points = grid_points(args)
+    assert points
+    for point in points:
+        Scenario.from_config(tmem.load_config(point))

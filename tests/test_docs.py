@@ -12,6 +12,7 @@ from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import OmegaConf
 
 import tmem
+from tmem.experiment import first_point
 from tmem.scenario import Scenario
 from tmem.sensitivity import arguments
 from tmem.sobol import SAMPLE_KEY
@@ -74,13 +75,8 @@ def grid_points(argv: list[str]) -> list[list[str]]:
     words = [a for a in argv if "=" in a and not a.startswith("-")]
     own = [a for a in words if not a.startswith(("hydra.", "hydra/"))]
     parser = OverridesParser.create()
-    first = [
-        f"{o.get_key_element()}={next(iter(o.sweep_string_iterator()))}"
-        if o.is_sweep_override()
-        else text
-        for text, o in zip(own, parser.parse_overrides(own))
-    ]
-    hydra_cfg = tmem.load_config(first + [a for a in words if a not in own], hydra=True)
+    hydra_keys = [a for a in words if a.startswith("hydra.")]
+    hydra_cfg = tmem.load_config([*first_point(argv), *hydra_keys], hydra=True)
     params = OmegaConf.select(hydra_cfg, "hydra.sweeper.params") or {}
     swept = [f"{k}={v}" for k, v in params.items()]
     axes = []

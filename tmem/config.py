@@ -117,6 +117,7 @@ class IrregularityConfig:
     dx: float = MISSING
     method: str = MISSING
     rule: str = MISSING
+    amplitudes: str = "fixed"  # runs stored before the key had fixed amplitudes
 
 
 @dataclass

@@ -34,7 +34,7 @@ from tmem.irregularity import (
     TabulatedSpectrum,
     check_dx,
 )
-from tmem.irregularity.synthesis import METHODS, RULES
+from tmem.irregularity.synthesis import AMPLITUDES, METHODS, RULES
 from tmem.model import Model
 from tmem.model.beam import Section
 from tmem.model.contact import TREADS, HertzContact, LinearContact
@@ -218,10 +218,14 @@ class Scenario:
         realisations = [int(r) for r in realisations]
         if self.irregularity is None:
             return [None] * len(realisations)
+        return self.irregularity.profiles(*self.profile_span, seed, realisations)
+
+    @property
+    def profile_span(self) -> tuple[float, float]:
+        """``(x0, length)`` (m): the ground every wheel passes over during the run."""
         r = self.model.wheel_positions
         x0 = self.model.track.x_start + r.min()
-        length = r.max() - r.min() + self.plan.speed * self.plan.time(self.plan.n_steps)
-        return self.irregularity.profiles(x0, length, seed, realisations)
+        return x0, r.max() - r.min() + self.plan.speed * self.plan.time(self.plan.n_steps)
 
     def profile(self, realisation: int):
         """The profile of one realisation outside a sweep (stream ``(seed, realisation)``
@@ -513,6 +517,8 @@ def describe(cfg) -> tuple[str, ...]:
     """The scenario of ``cfg`` in a few Markdown bullet lines (for reports)."""
     t, irr = cfg.track, cfg.irregularity
     spectrum = irr.type + (f", {irr.percentile:g} %" if irr.type == "chinese" else "")
+    if irr.get("amplitudes") == "gaussian":
+        spectrum += ", Gaussian amplitudes"
     return (
         f"- speed {cfg.speed_kmh:g} km/h; seed {cfg.seed}, "
         f"common random numbers {'on' if cfg.crn else 'off'}",
@@ -562,8 +568,13 @@ def irregularity_source(cfg):
         raise ConfigError("irregularity.method", irr.method, f"must be one of {', '.join(METHODS)}")
     if irr.rule not in RULES:
         raise ConfigError("irregularity.rule", irr.rule, f"must be one of {', '.join(RULES)}")
+    amplitudes = irr.get("amplitudes", "fixed")
+    if amplitudes not in AMPLITUDES:
+        raise ConfigError(
+            "irregularity.amplitudes", amplitudes, f"must be one of {', '.join(AMPLITUDES)}"
+        )
     dx = check_dx(irr.dx, f_hi)
-    return RandomIrregularity(spectrum, (f_lo, f_hi), dx, irr.method, irr.rule)
+    return RandomIrregularity(spectrum, (f_lo, f_hi), dx, irr.method, irr.rule, amplitudes)
 
 
 def _spectrum(irr, kind: str):

@@ -18,13 +18,13 @@ import pandas as pd
 
 from tmem.errors import TmemError
 from tmem.store import (
-    LATER_KEYS,
     RESUME_FREE,
     SCENE_FILES,
     Store,
     atomic_write,
     read_config,
     read_point,
+    with_later_keys,
     without,
 )
 
@@ -33,7 +33,7 @@ SHARD_KEYS = (*RESUME_FREE, "n_realisations", "first_realisation", "record")
 
 
 def _study(config: dict) -> dict:
-    return without({**LATER_KEYS, **config}, SHARD_KEYS)
+    return without(with_later_keys(config), SHARD_KEYS)
 
 
 def _copy(src: Path, dst: Path) -> None:

@@ -40,7 +40,13 @@ from tmem.result import CARBODY, LAYERS, SERIES
 #: (tests/test_batched.py).
 RESUME_FREE = ("hydra", "statistics", "frames", "solver.threads", "solver.diagonals")
 #: Keys added to the config after runs were stored, with the value those runs had.
-LATER_KEYS = {"first_realisation": 0, "sensitivity": None}
+#: A dotted key names a nested one (added where its parent is stored).
+LATER_KEYS = {
+    "first_realisation": 0,
+    "sensitivity": None,
+    "rare_event": None,
+    "irregularity.amplitudes": "fixed",
+}
 #: What a recording draws around the records, written once per run under ``records/``.
 SCENE_FILES = ("scene.yaml", "pads.parquet", "spectrum.parquet")
 #: Columns of a row that are not metrics (besides the grid point's keys).
@@ -244,7 +250,7 @@ def check_compatible(run_dir: Path, config: dict) -> None:
     run_dir = Path(run_dir)
     if (run_dir / "config.yaml").exists() and any((run_dir / "batches").glob("batch_*.parquet")):
         stored = _load_yaml(run_dir / "config.yaml")
-        if not isinstance(stored, dict) or without({**LATER_KEYS, **stored}, RESUME_FREE) != (
+        if not isinstance(stored, dict) or without(with_later_keys(stored), RESUME_FREE) != (
             without(config, RESUME_FREE)
         ):
             raise TmemError(
@@ -317,6 +323,19 @@ def _literal(node):
     if isinstance(node, list):
         return [_literal(v) for v in node]
     return node.replace("${", "\\${") if isinstance(node, str) else node
+
+
+def with_later_keys(config: dict) -> dict:
+    """A stored ``config`` with the keys added since (:data:`LATER_KEYS`) at the values its
+    run had, where it lacks them."""
+    out = dict(config)
+    for key, value in LATER_KEYS.items():
+        head, _, rest = key.partition(".")
+        if not rest:
+            out.setdefault(head, value)
+        elif isinstance(out.get(head), dict):
+            out[head] = {rest: value, **out[head]}
+    return out
 
 
 def without(config: dict, keys) -> dict:

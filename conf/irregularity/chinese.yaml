@@ -8,3 +8,5 @@ band: [2.0, 200.0]       # [lambda_min, lambda_max] m: the standard's valid rang
 dx: 0.125                # m, sample spacing, <= lambda_min / 8
 method: ifft             # ifft | trig (trigonometric series)
 rule: integral           # integral (bin integral, default) | point (Chen & Zhai, the thesis)
+amplitudes: fixed        # fixed (every realisation the same bin amplitudes: the thesis)
+                         # | gaussian (random cosine and sine coefficients: SPEC 6)

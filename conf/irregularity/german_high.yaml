@@ -9,3 +9,4 @@ band: [2.0, 200.0]       # [lambda_min, lambda_max] m
 dx: 0.125
 method: ifft
 rule: integral
+amplitudes: fixed        # fixed | gaussian (SPEC 6)

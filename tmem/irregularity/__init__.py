@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tmem.errors import ConfigError
+from tmem.irregularity import synthesis
 from tmem.irregularity.measured import MeasuredProfile
 from tmem.irregularity.spectra import (
     COMPONENTS,
@@ -24,7 +25,7 @@ from tmem.irregularity.spectra import (
     Spectrum,
     TabulatedSpectrum,
 )
-from tmem.irregularity.synthesis import Profile, synthesise
+from tmem.irregularity.synthesis import Profile, bin_powers, record_size, synthesise
 
 __all__ = [
     "COMPONENTS",
@@ -60,24 +61,51 @@ def check_dx(dx: float, f_hi: float, key: str = "irregularity.dx") -> float:
 @dataclass(frozen=True)
 class RandomIrregularity:
     """Random profiles of ``spectrum`` over ``band = (f_lo, f_hi)`` (1/m), sampled at
-    ``dx`` (m), by ``method`` with the bin-power ``rule`` (SPEC 6)."""
+    ``dx`` (m), by ``method`` with the bin-power ``rule`` and ``amplitudes`` (SPEC 6).
+
+    A profile covering ``[x0, x0 + length]`` (m) is periodic, of period ``>= length + 1
+    m`` (its record, :func:`~tmem.irregularity.synthesis.record_size`)."""
 
     spectrum: Spectrum
     band: tuple[float, float]
     dx: float
     method: str = "ifft"
     rule: str = "integral"
+    amplitudes: str = "fixed"
 
     def profiles(self, x0: float, length: float, seed: int, realisations) -> list[Profile]:
-        """Profiles of several realisations covering ``[x0, x0 + length]`` (m): periodic,
-        of period ``>= length + 1 m``; realisation ``i`` depends on ``(seed, i)`` only."""
+        """Profiles of several realisations covering ``[x0, x0 + length]`` (m);
+        realisation ``i`` depends on ``(seed, i)`` only."""
         realisations = list(realisations)
         if not realisations:
             return []
         _, z = synthesise(
             self.spectrum, self.band, length + 1.0, self.dx, seed, realisations, self.method,
-            self.rule,
+            self.rule, self.amplitudes,
         )  # fmt: skip
+        return [Profile(x0, self.dx, zi) for zi in z]
+
+    def _powers(self, length: float) -> tuple[int, np.ndarray]:
+        n = record_size(length + 1.0, self.dx, 1.0 / self.band[0])
+        return n, bin_powers(self.spectrum, self.band, n, self.dx, self.rule)[1]
+
+    def dimension(self, length: float) -> int:
+        """Length of the standard-normal vector ``u`` of a profile covering ``length`` m."""
+        return synthesis.normal_dimension(self._powers(length)[1], self.amplitudes)
+
+    def normals(self, length: float, seed: int, realisations) -> np.ndarray:
+        """``u`` of each realisation (``[len(realisations), dimension]``), from
+        ``(seed, i)``: :meth:`from_normals` maps it to the profile :meth:`profiles` gives
+        (for ``fixed``, to round-off)."""
+        return synthesis.normals(seed, list(realisations), self._powers(length)[1],
+                                 self.amplitudes)  # fmt: skip
+
+    def from_normals(self, x0: float, length: float, u) -> list[Profile]:
+        """The profiles covering ``[x0, x0 + length]`` (m) of the standard-normal vectors,
+        the rows of ``u``."""
+        n = self._powers(length)[0]
+        z = synthesis.from_normals(self.spectrum, self.band, n, self.dx, u, self.method,
+                                   self.rule, self.amplitudes)  # fmt: skip
         return [Profile(x0, self.dx, zi) for zi in z]
 
 

@@ -12,6 +12,17 @@ On ``N = 2^q`` points at spacing ``dx`` (m), ``Delta f = 1 / (N dx)``. Bin ``k``
 symmetry, ``z = ifft(X)``: then ``var(z) = sum_k P_k`` exactly (zero mean). The
 trigonometric series ``z(x) = sum_k sqrt(2 P_k) cos(2 pi f_k x + theta_k)`` with the same
 amplitudes and phases is the same function evaluated directly.
+
+Amplitudes (SPEC 6): ``fixed`` is the above, every realisation with the same bin
+amplitudes ``a_k = sqrt(2 P_k)``. ``gaussian`` draws each bin's cosine and sine
+coefficients, ``z = sum_k sqrt(P_k) (xi_k cos(2 pi f_k x) + eta_k sin(2 pi f_k x))``,
+``xi_k, eta_k ~ N(0, 1)``: amplitude ``sqrt(P_k (xi_k^2 + eta_k^2))`` and phase
+``atan2(-eta_k, xi_k)`` in the same sum.
+
+The standard-normal view (SPEC 6, 9): a realisation is a function of a vector ``u`` of
+independent standard normals, one per bin of nonzero power (``fixed``: ``theta_k = 2 pi
+Phi(u_k)``) or two (``gaussian``: ``xi_k`` then ``eta_k``, bin by bin), drawn from
+``(seed, realisation)`` (:func:`normals`) and mapped by :func:`from_normals`.
 """
 
 from __future__ import annotations
@@ -24,6 +35,10 @@ from tmem.irregularity.spectra import Spectrum, band_powers
 
 METHODS = ("ifft", "trig")
 RULES = ("integral", "point")
+AMPLITUDES = ("fixed", "gaussian")
+#: Largest |u| a uniform maps to (Phi^-1 of 2^-53, the least nonzero uniform, is -8.2):
+#: a uniform of exactly 0 maps here, not to -inf.
+U_MAX = 38.0
 
 
 def rng_for(seed: int, realisation: int) -> np.random.Generator:
@@ -58,9 +73,93 @@ def bin_powers(spectrum: Spectrum, band: tuple[float, float], n: int, dx: float,
     return f, p
 
 
+def _uniforms(seed: int, realisations, n_bins: int) -> np.ndarray:
+    """Uniforms ``[len(realisations), n_bins]`` on ``[0, 1)``, one stream each."""
+    return np.stack([rng_for(seed, int(i)).random(n_bins) for i in realisations])
+
+
 def phases(seed: int, realisations, n_bins: int) -> np.ndarray:
     """Uniform phases ``[len(realisations), n_bins]`` on ``[0, 2 pi)``, one stream each."""
-    return np.stack([2.0 * np.pi * rng_for(seed, int(i)).random(n_bins) for i in realisations])
+    return 2.0 * np.pi * _uniforms(seed, realisations, n_bins)
+
+
+def active_bins(p: np.ndarray) -> np.ndarray:
+    """Indices of the bins of nonzero power: those ``u`` drives."""
+    return np.flatnonzero(p > 0)
+
+
+def normal_dimension(p: np.ndarray, amplitudes: str) -> int:
+    """Length of ``u``: one normal per bin of power (``fixed``), two (``gaussian``)."""
+    return len(active_bins(p)) * (1 if _amplitudes(amplitudes) == "fixed" else 2)
+
+
+def normals(seed: int, realisations, p: np.ndarray, amplitudes: str) -> np.ndarray:
+    """Realisation ``i``'s ``u`` (``[len(realisations), d]``) from ``(seed, i)``: for
+    ``fixed`` ``Phi^-1`` of the uniforms its phases come from (so :func:`from_normals`
+    gives a plain study's profile to round-off), for ``gaussian`` standard normals."""
+    from scipy.special import ndtri
+
+    k = active_bins(p)
+    if _amplitudes(amplitudes) == "fixed":
+        u = ndtri(_uniforms(seed, realisations, len(p))[:, k])
+        return np.clip(u, -U_MAX, U_MAX)
+    return np.stack([rng_for(seed, int(i)).standard_normal(2 * len(k)) for i in realisations])
+
+
+def amplitudes_phases(u: np.ndarray, p: np.ndarray, amplitudes: str):
+    """Bin amplitudes (m) and phases (rad), ``[len(u), len(p)]``, of the realisations whose
+    standard normals are the rows of ``u``."""
+    from scipy.special import ndtr
+
+    u = np.atleast_2d(np.asarray(u, dtype=float))
+    k = active_bins(p)
+    d = normal_dimension(p, amplitudes)
+    if u.shape[1] != d:
+        raise ValueError(f"u has {u.shape[1]} components; this record needs {d}")
+    amp = np.zeros((len(u), len(p)))
+    theta = np.zeros((len(u), len(p)))
+    if amplitudes == "fixed":
+        amp[:, k] = np.sqrt(2.0 * p[k])
+        theta[:, k] = 2.0 * np.pi * ndtr(u)
+    else:
+        xi, eta = u[:, 0::2], u[:, 1::2]
+        amp[:, k] = np.sqrt(p[k]) * np.hypot(xi, eta)
+        theta[:, k] = np.arctan2(-eta, xi)
+    return amp, theta
+
+
+def _amplitudes(amplitudes: str) -> str:
+    if amplitudes not in AMPLITUDES:
+        raise ValueError(f"amplitudes must be one of {AMPLITUDES}, got {amplitudes!r}")
+    return amplitudes
+
+
+def fourier_sum(f, amp, theta, n: int, dx: float, method: str) -> np.ndarray:
+    """``z[row, j] = sum_k amp_k cos(2 pi f_k x_j + theta_k)`` on ``x_j = j dx``, ``j <
+    n``, for each row of ``theta`` (``amp``: one row for all, or one per row)."""
+    amp = np.broadcast_to(amp, theta.shape)
+    if method == "ifft":
+        X = (n / 2.0) * amp * np.exp(1j * theta)  # |X_k| = N sqrt(P_k / 2)
+        # One transform per realisation: a batched transform may take another vector
+        # path through the FFT library, so a row's bits would depend on the batch.
+        return np.stack([np.fft.irfft(row, n=n) for row in X])
+    if method == "trig":
+        x = dx * np.arange(n)
+        out = []
+        for a, th in zip(amp, theta):
+            k = np.flatnonzero(a > 0)
+            out.append(np.cos(2.0 * np.pi * f[k][None, :] * x[:, None] + th[k][None, :]) @ a[k])
+        return np.stack(out)
+    raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+
+
+def from_normals(spectrum, band, n: int, dx: float, u, method="ifft", rule="integral",
+                 amplitudes="fixed") -> np.ndarray:  # fmt: skip
+    """Profiles ``z[len(u), n]`` (m) on ``n`` points of the realisations with standard
+    normals ``u`` (rows, of :func:`normal_dimension`)."""
+    f, p = bin_powers(spectrum, band, n, dx, rule)
+    amp, theta = amplitudes_phases(u, p, _amplitudes(amplitudes))
+    return fourier_sum(f, amp, theta, n, dx, method)
 
 
 @dataclass(frozen=True)
@@ -111,6 +210,7 @@ def synthesise(
     realisations,
     method: str = "ifft",
     rule: str = "integral",
+    amplitudes: str = "fixed",
 ) -> tuple[np.ndarray, np.ndarray]:
     """Profiles of several realisations at once: ``(x, z[len(realisations), N])`` (m) on
     the record of :func:`record_size` (``N dx >= max(length, 2 lambda_max)``).
@@ -119,27 +219,20 @@ def synthesise(
     ``(seed, i)``, never on the other members of the batch.
     """
     n = record_size(length, dx, 1.0 / band[0])
-    return synthesise_record(spectrum, band, n, dx, seed, realisations, method, rule)
+    return synthesise_record(spectrum, band, n, dx, seed, realisations, method, rule, amplitudes)
 
 
-def synthesise_record(
-    spectrum, band, n: int, dx: float, seed: int, realisations, method="ifft", rule="integral"
-):
-    """As :func:`synthesise` on exactly ``n`` points (any even ``n``)."""
+def synthesise_record(spectrum, band, n: int, dx: float, seed: int, realisations,
+                      method="ifft", rule="integral", amplitudes="fixed"):  # fmt: skip
+    """As :func:`synthesise` on exactly ``n`` points (any even ``n``). ``fixed`` draws
+    its phases directly (the thesis's method, bit for bit); ``gaussian`` maps the
+    realisation's standard normals (:func:`normals`)."""
     realisations = np.atleast_1d(realisations)
+    x = dx * np.arange(n)
+    if _amplitudes(amplitudes) == "gaussian":
+        p = bin_powers(spectrum, band, n, dx, rule)[1]
+        u = normals(seed, realisations, p, amplitudes)
+        return x, from_normals(spectrum, band, n, dx, u, method, rule, amplitudes)
     f, p = bin_powers(spectrum, band, n, dx, rule)
     theta = phases(seed, realisations, len(f))
-    amp = np.sqrt(2.0 * p)
-    x = dx * np.arange(n)
-    if method == "ifft":
-        X = (n / 2.0) * amp * np.exp(1j * theta)  # |X_k| = N sqrt(P_k / 2)
-        # One transform per realisation: a batched transform may take another vector
-        # path through the FFT library, so a row's bits would depend on the batch.
-        z = np.stack([np.fft.irfft(row, n=n) for row in X])
-    elif method == "trig":
-        k = np.flatnonzero(p > 0)
-        arg = 2.0 * np.pi * f[k][None, :] * x[:, None]
-        z = np.stack([np.cos(arg + th[k][None, :]) @ amp[k] for th in theta])
-    else:
-        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-    return x, z
+    return x, fourier_sum(f, np.sqrt(2.0 * p), theta, n, dx, method)

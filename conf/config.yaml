@@ -20,6 +20,7 @@ record: [0]               # realisations whose full time series are kept
 frames: 400               # layer profiles of each recorded realisation over the window (the
                           # moving-element view; ~6 MB per 400 frames in recording.rrd), >= 0
 sensitivity: null         # a Sobol sensitivity study (python -m tmem.sensitivity; conf/study/sobol.yaml)
+rare_event: null          # P(metric beyond a threshold) by subset simulation (+study=rare_event)
 
 simulation:
   lead_in: 20.0           # m travelled before recording starts

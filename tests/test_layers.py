@@ -32,13 +32,14 @@ ALLOWED = {
         "tmem.errors",
         "tmem.grid",
         "tmem.irregularity",
+        "tmem.metrics",
         "tmem.model",
         "tmem.solve.plan",
         "tmem.config",
         "tmem.store",
         "tmem.sobol",
     },  # fmt: skip
-    "tmem.report": {"tmem.stats", "tmem.metrics", "tmem.scenario", "tmem.store"},
+    "tmem.report": {"tmem.stats", "tmem.metrics", "tmem.scenario", "tmem.store", "tmem.subset"},
     "tmem.viz": {"tmem.stats", "tmem.metrics", "tmem.result", "tmem.store"},
     "tmem.study": {
         "tmem.stats",
@@ -52,6 +53,17 @@ ALLOWED = {
         "tmem.viz",
     },  # fmt: skip
     "tmem.shards": {"tmem.errors", "tmem.store", "tmem.study"},
+    "tmem.subset": {"tmem.irregularity.synthesis"},
+    "tmem.rare_event": {
+        "tmem.errors",
+        "tmem.report",
+        "tmem.scenario",
+        "tmem.stats",
+        "tmem.store",
+        "tmem.study",
+        "tmem.subset",
+        "tmem.viz",
+    },
     "tmem.sweep": {
         "tmem.errors",
         "tmem.sobol",

@@ -163,6 +163,19 @@ class SensitivityConfig:
 
 
 @dataclass
+class RareEventConfig:
+    """A rare-event study (:mod:`tmem.rare_event`): ``P(metric beyond threshold)`` by
+    subset simulation; ``compare`` is the run directory of a plain study to draw over."""
+
+    metric: str = MISSING
+    threshold: float = MISSING
+    p0: float = MISSING
+    n_per_level: int = MISSING
+    max_levels: int = MISSING
+    compare: str | None = None
+
+
+@dataclass
 class TmemConfig:
     """The whole config. ``vehicle`` is a :class:`HalfCarConfig` or a
     :class:`MovingLoadConfig` (by its ``type``; each group option names its schema)."""
@@ -182,6 +195,7 @@ class TmemConfig:
     record: list[int] = MISSING
     frames: int = MISSING
     sensitivity: SensitivityConfig | None = None
+    rare_event: RareEventConfig | None = None
 
 
 def register() -> None:

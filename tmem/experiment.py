@@ -47,6 +47,12 @@ def main(cfg: DictConfig) -> None:
     try:
         point = grid_point(list(hc.overrides.task), cfg)
         scenario = CHECKED.get(OmegaConf.to_yaml(cfg)) or Scenario.from_config(cfg)
+        if scenario.rare_event is not None:
+            from tmem.rare_event import run_rare_event
+
+            table = run_rare_event(scenario, run_dir)
+            print(rare_event_lines(table, scenario.rare_event, run_dir))
+            return
         summary = run_study(scenario, run_dir, point)
     except TmemError as err:
         # Hydra made the run directory; a refused run leaves none behind.
@@ -55,7 +61,8 @@ def main(cfg: DictConfig) -> None:
         print(f"tmem: error: {err}", file=sys.stderr)
         sys.exit(2)
     except KeyboardInterrupt:
-        print(f"\ntmem: interrupted; the finished batches are stored in {run_dir}: rerun the "
+        what = "levels" if cfg.rare_event is not None else "batches"
+        print(f"\ntmem: interrupted; the finished {what} are stored in {run_dir}: rerun the "
               "same command to resume", file=sys.stderr)  # fmt: skip
         sys.exit(130)
     n = scenario.n_realisations
@@ -66,6 +73,29 @@ def main(cfg: DictConfig) -> None:
     print(console_table(summary, scenario.statistics.confidence))
     print(f"\n{n} realisations; results in {run_dir} (report.md, recording.rrd)")
     print(f"open the recording with: rerun {Path(run_dir) / 'recording.rrd'}")
+
+
+def rare_event_lines(table, settings, run_dir) -> str:
+    """What a finished rare-event study prints: the levels and the answer."""
+    from tmem.report import _fmt
+
+    last = table.iloc[-1]
+    head = f"P({settings.metric} {settings.beyond} {settings.threshold:g})"
+    if last["reached"]:
+        answer = (
+            f"{head} = {_fmt(last['probability'])} per passage, CoV {last['cov']:.3f}, "
+            f"interval [{_fmt(last['ci_low'])}, {_fmt(last['ci_high'])}]"
+        )
+    else:
+        answer = (
+            f"{head} < {_fmt(last['ci_high'])}: rare_event.max_levels="
+            f"{settings.max_levels} ended before the threshold"
+        )
+    return (
+        f"{table.to_string(index=False)}\n\n{answer}; {int(last['evaluations'])} "
+        f"evaluations\nresults in {run_dir} (rare_event.csv, report.md, recording.rrd)\n"
+        f"open the recording with: rerun {Path(run_dir) / 'recording.rrd'}"
+    )
 
 
 def show_warning(message, category, filename, lineno, file=None, line=None):
@@ -152,7 +182,12 @@ def check_overrides(argv: list[str]) -> None:
         check_writable(run_dir, key)
         # A sweep's jobs check their own directories (a +sweep= grid is not in argv).
         scenario = Scenario.from_config(cfg)
-        prepare(scenario, run_dir, grid_point(overrides, cfg))
+        if scenario.rare_event is not None:
+            from tmem.rare_event import check_resumable
+
+            check_resumable(Path(run_dir), scenario.config)
+        else:
+            prepare(scenario, run_dir, grid_point(overrides, cfg))
         CHECKED[OmegaConf.to_yaml(cfg)] = scenario
     except TmemError as err:
         print(f"tmem: error: {err}", file=sys.stderr)

@@ -279,3 +279,135 @@ def write_sensitivity_report(sweep_dir, design, per_sample: pd.DataFrame, idx: p
     path = sweep_dir / "report.md"
     _write(path, "\n".join(out))
     return path
+
+
+def write_rare_event_report(
+    run_dir, scenario, settings, levels, table, curve, compare, picks, dimension: int
+) -> Path:
+    """``report.md`` and ``figures/{exceedance,levels}.png`` of a rare-event run."""
+    run_dir = Path(run_dir)
+    remove_temporaries(run_dir / "figures")
+    confidence = scenario.statistics.confidence
+    conf = f"{100 * confidence:g} %"
+    last = table.iloc[-1]
+    m, beyond, t = settings.metric, settings.beyond, settings.threshold
+    irr = scenario.irregularity
+    if last["reached"]:
+        answer = (
+            f"**P({m} {beyond} {t:g}) = {_fmt(last['probability'])}** per passage, "
+            f"CoV {last['cov']:.3f}, {conf} interval [{_fmt(last['ci_low'])}, "
+            f"{_fmt(last['ci_high'])}]"
+        )
+    else:
+        answer = (
+            f"**P({m} {beyond} {t:g}) < {_fmt(last['ci_high'])}** per passage (upper "
+            f"{conf} bound): {settings.max_levels} levels reached {m} "
+            f"{_fmt(table['threshold'].iloc[-2]) if len(table) > 1 else 'level 0'} "
+            "only; raise rare_event.max_levels to go on"
+        )
+    out = [
+        "# tmem rare-event report",
+        "",
+        *scenario.outputs.description,
+        f"- irregularity amplitudes {irr.amplitudes}; u has {dimension} standard-normal components",
+        f"- subset simulation: N = {settings.n} per level, p0 = {settings.p0:g}, "
+        f"{int(last['evaluations'])} evaluations in {len(levels)} levels",
+        "",
+        answer,
+        "",
+        f"## Levels ({conf} lognormal intervals from Au & Beck's CoV)",
+        "",
+        "| level | threshold | P(beyond) | CoV | interval | evaluations | acceptance |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for row, lv in zip(table.itertuples(index=False), levels):
+        acc = "" if lv.index == 0 else f"{lv.evaluations['accepted'].mean():.2f}"
+        out.append(
+            f"| {row.level} | {_fmt(row.threshold)} | {_fmt(row.probability)} | "
+            f"{row.cov:.3f} | [{_fmt(row.ci_low)}, {_fmt(row.ci_high)}] | "
+            f"{row.evaluations} | {acc} |"
+        )
+    out += [
+        "",
+        "The last row is the answer at the threshold. Every evaluation, with its u: "
+        "`samples.parquet`; the rows: `rare_event.csv`.",
+        "",
+    ]
+
+    fig, ax = plt.subplots(figsize=(7.5, 4.6), layout="constrained")
+    lo, hi = stats_band(curve, confidence)
+    ax.fill_between(
+        curve["threshold"], lo, hi, color="C0", alpha=0.25, lw=0, label=f"{conf} interval"
+    )
+    ax.plot(curve["threshold"], curve["probability"], color="C0", label="subset simulation")
+    if compare is not None:
+        mc = compare["mc"]
+        ax.fill_between(
+            mc["threshold"],
+            mc["ci_low"].clip(lower=1e-300),
+            mc["ci_high"],
+            color="0.6",
+            alpha=0.3,
+            lw=0,
+        )
+        ax.step(
+            mc["threshold"],
+            mc["probability"],
+            color="0.3",
+            where="post",
+            label=f"plain Monte Carlo ({compare['n']} passages)",
+        )
+        if compare["gev"] is not None:
+            gev = compare["gev"]
+            ax.plot(
+                gev["threshold"],
+                gev["probability"],
+                color="C3",
+                ls="--",
+                label="GEV fit of the plain study",
+            )
+    for b in table["threshold"].iloc[:-1]:
+        ax.axvline(b, color="0.8", lw=0.6)
+    ax.axvline(t, color="k", lw=0.8, ls=":", label=f"threshold {t:g}")
+    ax.set_yscale("log")
+    ax.set_xlabel(m)
+    ax.set_ylabel(f"P({m} {'<' if settings.sign < 0 else '>'} x)")
+    ax.legend(fontsize="small")
+    _save(fig, run_dir / "figures" / "exceedance.png")
+
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.2), layout="constrained")
+    a1.bar(table["level"], np.diff(table["evaluations"], prepend=0), color="0.6")
+    a1.set_xlabel("level")
+    a1.set_ylabel("evaluations")
+    for lv in levels[1:]:
+        acc = lv.evaluations.groupby("step")["accepted"].mean()
+        a2.plot(acc.index, acc.to_numpy(), marker="o", ms=3, label=f"level {lv.index}")
+    a2.set_xlabel("chain step")
+    a2.set_ylabel("acceptance rate")
+    if len(levels) > 1:
+        a2.legend(fontsize="small", ncols=2)
+    _save(fig, run_dir / "figures" / "levels.png")
+    out += [
+        "![exceedance](figures/exceedance.png)",
+        "",
+        f"The curve P({m} {beyond} x) for every x from the median to the largest value "
+        "reached, from the levels' samples; grey lines: the levels' thresholds.",
+        "",
+        "![levels](figures/levels.png)",
+        "",
+        "## Recorded passages (recording.rrd)",
+        "",
+    ]
+    out += [f"- record {k}: {text}" for k, (text, _) in sorted(picks.items())]
+    path = run_dir / "report.md"
+    _write(path, "\n".join(out) + "\n")
+    return path
+
+
+def stats_band(curve: pd.DataFrame, confidence: float):
+    """Lognormal interval of each point of an exceedance curve (its ``probability`` and
+    ``cov`` columns)."""
+    from tmem.subset import interval
+
+    band = [interval(p, c, confidence) for p, c in zip(curve["probability"], curve["cov"])]
+    return np.array([b[0] for b in band]), np.array([b[1] for b in band])

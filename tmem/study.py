@@ -144,12 +144,18 @@ class BatchRunner:
     def run(self, realisations):
         """Integrate up to ``batch_size`` realisations: a :class:`BatchOutput`."""
         realisations = [int(r) for r in realisations]
-        profs = self.scenario.profiles(self.seed, realisations)
+        return self.run_profiles(realisations, self.scenario.profiles(self.seed, realisations))
+
+    def run_profiles(self, labels, profiles):
+        """Integrate up to ``batch_size`` realisations on the given ``profiles``
+        (:class:`~tmem.irregularity.Profile`), named ``labels`` (those in ``record`` are
+        recorded)."""
+        labels = [int(r) for r in labels]
         with newton_keys(self.scenario.solver):
             if self.scenario.engine == "reference":
-                return self._run_reference(realisations, profs)
-            engine = batched_engine(self.scenario, self.batch_size, self.record, profs[0])
-            return engine.run(realisations, profs)
+                return self._run_reference(labels, profiles)
+            engine = batched_engine(self.scenario, self.batch_size, self.record, profiles[0])
+            return engine.run(labels, profiles)
 
     def run_all(self, realisations):
         """Any number of realisations, in batches: one :class:`BatchOutput`."""
@@ -181,7 +187,10 @@ class BatchRunner:
         ``z`` (m) at ground ``x`` (m), and ``under`` (m, ``[n_frames, n_nodes]``), the
         ramped irregularity under each node at the frame times (NaN where the profile,
         which covers the wheels' path, does not reach)."""
-        profile = self.scenario.profiles(self.seed, [realisation])[0]
+        return self.irregularity_of(self.scenario.profiles(self.seed, [realisation])[0])
+
+    def irregularity_of(self, profile):
+        """As :meth:`irregularity` for a given profile (None: smooth rail)."""
         if profile is None or not self.scenario.model.n_wheels:  # moving loads ignore it
             return None
         plan, track = self.scenario.plan, self.scenario.model.track

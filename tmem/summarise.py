@@ -1,7 +1,8 @@
 """``python -m tmem.summarise RUN_DIR``: rebuild summaries, reports and recordings from
 the stores: of one job (a run directory) or of a whole sweep (a sweep directory).
 ``python -m tmem.summarise --merge OUT SHARD_DIR SHARD_DIR ...``: merge the shards of one
-grid point (:mod:`tmem.shards`) into the run directory ``OUT``."""
+grid point (:mod:`tmem.shards`) into the run directory ``OUT``, or independent rare-event
+runs (other seeds) into one estimate (:func:`tmem.rare_event.merge_runs`)."""
 
 from __future__ import annotations
 
@@ -16,7 +17,8 @@ from tmem.sweep import job_dirs, write_sweep
 
 USAGE = (
     "usage: python -m tmem.summarise RUN_DIR   (a job's run directory or a sweep directory)\n"
-    "       python -m tmem.summarise --merge OUT SHARD_DIR SHARD_DIR ...   (shards of one study)"
+    "       python -m tmem.summarise --merge OUT SHARD_DIR SHARD_DIR ...   (shards of one study,\n"
+    "                                      or rare-event runs of other seeds)"
 )
 
 
@@ -39,6 +41,14 @@ def summarise(run_dir) -> str:
 def merged(out, shards) -> str:
     """Merge ``shards`` into ``out``; returns what to print."""
     from tmem.shards import merge
+
+    if all((Path(d) / "rare_event.csv").is_file() for d in shards):
+        from tmem.rare_event import merge_runs
+
+        table = merge_runs(out, shards)
+        return (
+            f"{table.to_string(index=False)}\n\nmerged {len(shards)} runs into {out}/rare_event.csv"
+        )
 
     summary = merge(out, shards)
     table = console_table(summary, Outputs.stored(out).statistics.confidence)

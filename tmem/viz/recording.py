@@ -143,15 +143,7 @@ def write_study_recording(run_dir, rows, summary, point: dict, confidence: float
     metrics = [m for m in HEADLINE if m in rows.columns]
 
     def log(rec):
-        for r, series in sorted(records.items()):
-            distance = (
-                None if scene is None else scene[0]["speed"] * series["t"] - scene[0]["lead_in"]
-            )
-            _log_series(rec, r, series, distance)
-            if scene is not None and r in frames and len(frames[r]):
-                _log_track(rec, r, frames[r], series, scene)
-            if r in samples:
-                _log_irregularity(rec, r, samples[r], scene)
+        _log_records(rec, records, frames, samples, scene)
         _log_distributions(rec, rows, metrics, confidence)
         title = "tmem study" + (f" at {point}" if point else "")
         lines = [f"# {title}", ""]
@@ -369,10 +361,14 @@ def _log_distributions(rec, rows: pd.DataFrame, metrics: list[str], confidence: 
             )
 
 
-def _study_blueprint(recorded, frames, samples, metrics, scene) -> rrb.Blueprint:
-    """Opens on the moving track and the summary; the time series and the irregularity;
-    the distributions (one view per quantity; the first recorded realisation's track)."""
+def _study_blueprint(
+    recorded, frames, samples, metrics, scene, title=None, extra=()
+) -> rrb.Blueprint:
+    """Opens on the moving track and the summary (and the ``extra`` views); the time
+    series and the irregularity; the distributions (one view per quantity; the first
+    recorded realisation's track, named ``title``)."""
     r0 = recorded[0] if recorded else None
+    title = title or f"realisation {r0}"
     top = []
     if r0 is not None and r0 in frames and scene is not None:
         f = frames[r0]
@@ -381,7 +377,7 @@ def _study_blueprint(recorded, frames, samples, metrics, scene) -> rrb.Blueprint
         rulers = rrb.Rulers(True, name_x="r (m)", name_y="down (0.1 mm)")
         bounds = rrb.VisualBounds2D(x_range=r_range, y_range=[-0.3 * deepest, 1.2 * deepest])
         name = (
-            f"moving track, realisation {r0}: rail, slab, base deflection (0.1 mm, down) "
+            f"moving track, {title}: rail, slab, base deflection (0.1 mm, down) "
             "along r (m), pads, wheels 1-4 rear to front (moving right)"
         )
         views = [
@@ -403,6 +399,7 @@ def _study_blueprint(recorded, frames, samples, metrics, scene) -> rrb.Blueprint
             )
         top.append(rrb.Vertical(*views, row_shares=[3, 2][: len(views)]))
     top.append(rrb.TextDocumentView(origin="summary", name="summary"))
+    top += list(extra)
     series = []
     for name, (_, unit) in SERIES_UNITS.items():
         paths = [f"records/{r}/{name}" for r in recorded]
@@ -418,12 +415,12 @@ def _study_blueprint(recorded, frames, samples, metrics, scene) -> rrb.Blueprint
                 rrb.Spatial2DView(
                     origin=f"irregularity/{r0}/profile",
                     rulers=rulers,
-                    name=f"irregularity of realisation {r0} along x",
+                    name=f"irregularity of {title} along x",
                 ),
                 name="irregularity",
             )
         )
-    rows = [rrb.Horizontal(*top, column_shares=[3, 1][: len(top)])]
+    rows = [rrb.Horizontal(*top, column_shares=[3, 1, 2][: len(top)])]
     if middle:
         rows.append(rrb.Horizontal(*middle, column_shares=[3, 2][: len(middle)]))
     if metrics:
@@ -453,6 +450,47 @@ def _study_blueprint(recorded, frames, samples, metrics, scene) -> rrb.Blueprint
         rrb.BlueprintPanel(state="collapsed"),
         rrb.SelectionPanel(state="collapsed"),
     )
+
+
+# -- a rare-event study -------------------------------------------------------------------
+def _log_records(rec, records, frames, samples, scene) -> None:
+    """The time series, moving track and irregularity of every record of a store."""
+    for r, series in sorted(records.items()):
+        distance = None if scene is None else scene[0]["speed"] * series["t"] - scene[0]["lead_in"]
+        _log_series(rec, r, series, distance)
+        if scene is not None and r in frames and len(frames[r]):
+            _log_track(rec, r, frames[r], series, scene)
+        if r in samples:
+            _log_irregularity(rec, r, samples[r], scene)
+
+
+def write_rare_event_recording(run_dir, table: pd.DataFrame, settings, picks: dict) -> Path:
+    """``recording.rrd`` of a rare-event run: its recorded passages (``picks``: label ->
+    (description, u)), opening on the most probable failure, the exceedance curve
+    (``exceedance``, the report's figure) and the levels (``summary``)."""
+    run_dir = Path(run_dir)
+    store = Store.open(run_dir)
+    records = store.recorded()
+    frames = store.recorded_extra("frames")
+    samples = store.recorded_extra("irregularity")
+    scene = store.scene()
+    figure = run_dir / "figures" / "exceedance.png"
+
+    def log(rec):
+        _log_records(rec, records, frames, samples, scene)
+        rec.log("exceedance", rr.EncodedImage(path=figure), static=True)
+        lines = [f"# P({settings.metric} {settings.beyond} {settings.threshold:g})", ""]
+        if scene is not None:
+            lines += [*scene[0]["description"], ""]
+        lines += [_markdown(table), ""]
+        lines += [f"- record {k}: {text}" for k, (text, _) in sorted(picks.items())]
+        rec.log("summary", _md_text("\n".join(lines)), static=True)
+
+    recorded = sorted(records)
+    title = picks[recorded[0]][0].split(":")[0] if recorded else None
+    curve = rrb.Spatial2DView(origin="exceedance", name="exceedance curve (log P)")
+    blueprint = _study_blueprint(recorded, frames, samples, [], scene, title, [curve])
+    return _save(run_dir / "recording.rrd", log, blueprint)
 
 
 # -- a sweep ------------------------------------------------------------------------------

@@ -1,0 +1,133 @@
+"""The rare-event study's contract (issue: files, resume, reproducibility, refusals,
+merging): subset simulation on the engine, in the tests' tiny shape."""
+
+import numpy as np
+import pandas as pd
+import pytest
+from shapes import TINY
+
+import tmem
+from tmem import subset
+from tmem.errors import ConfigError
+from tmem.rare_event import run_rare_event
+from tmem.scenario import Scenario
+from tmem.summarise import main as summarise
+
+#: 20 passages a level, two chains: a threshold reached in about three levels.
+RARE = [*TINY, "+study=rare_event", "speed_kmh=400", "rare_event.metric=contact_force_max",
+        "rare_event.threshold=1.8e5", "rare_event.n_per_level=20"]  # fmt: skip
+
+pytestmark = pytest.mark.xdist_group("rare_event")
+
+
+def study(run_dir, *overrides, progress=False):
+    scenario = Scenario.from_config(tmem.load_config([*RARE, *overrides]))
+    return run_rare_event(scenario, run_dir, progress)
+
+
+@pytest.fixture(scope="module")
+def whole(tmp_path_factory):
+    run_dir = tmp_path_factory.mktemp("whole")
+    return run_dir, study(run_dir)
+
+
+def test_a_run_writes_its_files_and_its_answer(whole):
+    run_dir, table = whole
+    for name in ("rare_event.csv", "samples.parquet", "report.md", "recording.rrd",
+                 "figures/exceedance.png", "figures/levels.png"):  # fmt: skip
+        assert (run_dir / name).is_file(), name
+    last = table.iloc[-1]
+    assert bool(last["reached"]) and last["threshold"] == 1.8e5 and len(table) >= 3
+    # The answer from the stored evaluations by hand: each level's fraction of states above
+    # the next threshold, times the last level's fraction above t.
+    samples = pd.read_parquet(run_dir / "samples.parquet")
+    levels = subset.run(None, None, 1.8e5, 0.1, 8, levels=_levels(run_dir))
+    p = 1.0
+    for lv in levels[:-1]:
+        p *= np.mean(lv.y > subset.next_threshold(lv, 0.1))
+    assert last["probability"] == pytest.approx(p * np.mean(levels[-1].y > 1.8e5), rel=1e-12)
+    assert (
+        last["evaluations"]
+        == len(samples)
+        == 20
+        + sum(20 - np.count_nonzero(lv.y > subset.next_threshold(lv, 0.1)) for lv in levels[:-1])
+    )
+    assert len(samples["u"].iloc[0]) == len(levels[0].u[0]) > 100
+    # The report states the last row's probability, CoV and interval.
+    report = (run_dir / "report.md").read_text()
+    assert f"= {last['probability']:.5g}** per passage, CoV {last['cov']:.3f}" in report
+    assert f"[{last['ci_low']:.5g}, {last['ci_high']:.5g}]" in report
+    # The states a level stored are the evaluations that made them.
+    accepted = samples[samples["accepted"]]
+    assert set(np.round(levels[-1].y, 6)) <= set(np.round(accepted["y"], 6))
+
+
+def _levels(run_dir):
+    from tmem.rare_event import load_levels
+
+    return load_levels(run_dir)
+
+
+def test_an_interrupted_run_resumes_to_the_same_bits_on_one_thread(whole, tmp_path, monkeypatch):
+    grow, calls = subset.grow_level, []
+
+    def interrupted(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return grow(*args, **kwargs)
+
+    monkeypatch.setattr(subset, "grow_level", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        study(tmp_path, "solver.threads=1")
+    assert sorted(p.name for p in (tmp_path / "levels").glob("*.npz")) == [
+        "level_00.npz",
+        "level_01.npz",
+    ]
+    monkeypatch.setattr(subset, "grow_level", grow)
+    resumed = study(tmp_path, "solver.threads=1")
+    # Killed after level 1 and resumed, on one thread: the answer of the whole run on all.
+    pd.testing.assert_frame_equal(resumed, whole[1], check_exact=True)
+    same = pd.read_parquet(tmp_path / "samples.parquet")
+    pd.testing.assert_frame_equal(same, pd.read_parquet(whole[0] / "samples.parquet"))
+
+
+def test_a_threshold_below_the_median_is_refused_after_level_0(tmp_path):
+    with pytest.raises(ConfigError, match=r"rare_event.threshold=10000.0: is on the wrong side"):
+        study(tmp_path, "rare_event.threshold=1e4")
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("rare_event.metric=speed", "rare_event.metric='speed': must be one of"),
+        ("rare_event.threshold=nan", "rare_event.threshold=nan: must be a finite number"),
+        ("rare_event.p0=0.6", "rare_event.p0=0.6: must be in (0, 0.5]"),
+        ("rare_event.n_per_level=15", "rare_event.n_per_level=15: N p0 = 1.5"),
+        ("rare_event.max_levels=0", "rare_event.max_levels=0: must be >= 1"),
+        ("irregularity=none", "irregularity='none': a rare-event study needs a random"),
+    ],
+)
+def test_bad_rare_event_input_is_one_line(refused, tmp_path, override, message):
+    code, out = refused([*RARE, override, f"hydra.run.dir={tmp_path / 'run'}"])
+    assert code == 2 and out.err.startswith(f"tmem: error: {message}"), out.err
+    assert len(out.err.strip().splitlines()) == 1
+    assert not (tmp_path / "run").exists()
+
+
+def test_runs_of_other_seeds_merge_into_one_estimate(whole, tmp_path, capsys):
+    run_dir, first = whole
+    study(tmp_path / "seed1", "seed=1")
+    assert summarise(["--merge", str(tmp_path / "out"), str(run_dir), str(tmp_path / "seed1")]) == 0
+    merged = pd.read_csv(tmp_path / "out" / "rare_event.csv")
+    p = [first.iloc[-1], pd.read_csv(tmp_path / "seed1" / "rare_event.csv").iloc[-1]]
+    combined = merged.iloc[-1]
+    # By hand: the mean of the two, its variance the sum of (P_i CoV_i)^2 over 4.
+    mean = (p[0]["probability"] + p[1]["probability"]) / 2
+    sd = np.hypot(p[0]["probability"] * p[0]["cov"], p[1]["probability"] * p[1]["cov"]) / 2
+    assert combined["probability"] == pytest.approx(mean, rel=1e-12)
+    assert combined["cov"] == pytest.approx(sd / mean, rel=1e-12)
+    assert combined["evaluations"] == p[0]["evaluations"] + p[1]["evaluations"]
+    # The same seed twice is not two independent runs.
+    assert summarise(["--merge", str(tmp_path / "o2"), str(run_dir), str(run_dir)]) == 2
+    assert "share seeds" in capsys.readouterr().err

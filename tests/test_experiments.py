@@ -117,3 +117,19 @@ def test_table_7_1_command_runs(tmp_path):
     )
     assert abs(ratio - 1) < 1e-3
     assert (tmp_path / "table_7_1.png").stat().st_size > 0
+
+
+def test_rare_event_commands_run_and_report(tmp_path):
+    """experiments/rare_event/run.py on a 2 m window with 20 passages a level: the brute
+    force, the subset runs and the importance sampling, and their tables."""
+    command = [sys.executable, str(ROOT / "experiments/rare_event/run.py"), "--runs",
+               str(tmp_path), "--out", str(tmp_path), "--n", "20", "--mc", "40", "--is-n",
+               "16", "--t-brute", "0.3", "--t-deep", "0.4", "--only",
+               "mc_400_short,ss_400_short_b,ss_400_short_deep", "simulation.travel=2",
+               *TINY[3:]]  # fmt: skip
+    proc = subprocess.run(command, capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr
+    assert "## Against brute force (5b)" in proc.stdout and "## The deep tail (5c)" in proc.stdout
+    table = pd.read_csv(tmp_path / "is_400_short_deep.csv")
+    assert table["evaluations"].item() == 16 and table["norm_mu"].item() > 0
+    assert (tmp_path / "results.md").read_text().startswith("# Rare-event results")

@@ -76,3 +76,12 @@ def test_every_state_is_its_response_in_its_level_and_reproducible():
     again = subset.run(in_halves, u0, t, P0, seed=3)
     assert [lv.b for lv in again] == [lv.b for lv in levels]
     assert subset.estimate(again, t, P0) == subset.estimate(levels, t, P0)
+
+
+def test_importance_sampling_at_the_design_point_is_unbiased():
+    g, t, exact = CASES["linear_1e-6"]
+    # The design point of g = a.u - beta is beta a: the shifted normal's estimate.
+    a = np.ones(D) / np.sqrt(D)
+    p, cov, table = subset.importance_sampling(g, t * a, t, 2000, seed=0)
+    assert len(table) == 2000 and cov < 0.1
+    assert abs(p - exact) < 3 * cov * p

@@ -99,10 +99,14 @@ def chain_lengths(n: int, n_seeds: int) -> np.ndarray:
     return n // n_seeds + (np.arange(n_seeds) < n % n_seeds)
 
 
+def _generator(seed: int, key: tuple) -> np.random.Generator:
+    key = tuple(int(k) for k in key)
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(int(seed), spawn_key=key)))
+
+
 def stream(seed: int, level: int, chain: int) -> np.random.Generator:
     """The move's normals of chain ``chain`` at level ``level``."""
-    key = (STREAM_TAG, int(level), int(chain))
-    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(int(seed), spawn_key=key)))
+    return _generator(seed, (STREAM_TAG, level, chain))
 
 
 def _evaluate(evaluate, u):
@@ -278,3 +282,23 @@ def standard_normals(seed: int, n: int, d: int) -> np.ndarray:
     from tmem.irregularity.synthesis import rng_for
 
     return np.stack([rng_for(seed, i).standard_normal(d) for i in range(n)])
+
+
+#: Marks the importance sampler's streams.
+IS_TAG = 0x4953  # "IS"
+
+
+def importance_sampling(evaluate, mu: np.ndarray, t: float, n: int, seed: int = 0):
+    """``(P(y > t), CoV, table)`` by importance sampling with the standard normal shifted
+    to ``mu`` (SPEC 9): ``P = mean(1[y > t] exp(-mu.u + |mu|^2 / 2))``, ``u = mu + z``,
+    ``z`` of sample ``i`` from ``(seed, IS_TAG, i)``; ``table`` has each sample's ``y``
+    and weight."""
+    mu = np.asarray(mu, dtype=float)
+    u = mu + np.stack([_generator(seed, (IS_TAG, i)).standard_normal(len(mu)) for i in range(n)])
+    y, extra = _evaluate(evaluate, u)
+    w = np.where(y > t, np.exp(-(u @ mu) + 0.5 * (mu @ mu)), 0.0)
+    p = float(w.mean())
+    cov = float(w.std(ddof=1) / np.sqrt(n) / p) if p > 0 else np.inf
+    table = pd.concat([pd.DataFrame({"sample": np.arange(n), "y": y, "weight": w}),
+                       extra.drop(columns=["y"], errors="ignore")], axis=1)  # fmt: skip
+    return p, cov, table

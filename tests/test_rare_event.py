@@ -131,3 +131,19 @@ def test_runs_of_other_seeds_merge_into_one_estimate(whole, tmp_path, capsys):
     # The same seed twice is not two independent runs.
     assert summarise(["--merge", str(tmp_path / "o2"), str(run_dir), str(run_dir)]) == 2
     assert "share seeds" in capsys.readouterr().err
+
+
+def test_a_lower_threshold_answers_from_the_stored_levels(whole, tmp_path):
+    import shutil
+
+    run_dir = tmp_path / "run"
+    shutil.copytree(whole[0], run_dir)
+    levels = _levels(run_dir)
+    lower = float(np.quantile(levels[1].y, 0.5))  # reached at level 1 or 2, not later
+    table = study(run_dir, f"rare_event.threshold={lower}")
+    first = next(i for i, lv in enumerate(levels) if subset.reached(lv, lower, 0.1))
+    assert len(table) == first + 1 < len(levels)
+    p, cov = subset.estimate(levels[: first + 1], lower, 0.1)
+    assert table.iloc[-1]["probability"] == p and table.iloc[-1]["cov"] == cov
+    # Nothing was evaluated again: the stored levels are the same files.
+    assert len(_levels(run_dir)) == len(levels)

@@ -31,9 +31,11 @@ from tmem.stats import wilson_interval
 from tmem.store import RESUME_FREE, atomic_write, read_config, remove_temporaries, with_later_keys
 from tmem.store import without as config_without
 
-#: Keys a resume may change besides those of a study: more levels, another comparison.
+#: Keys a resume may change besides those of a study: the threshold (the levels do not
+#: depend on it: :func:`answering`), more levels, another comparison.
 RARE_RESUME_FREE = (
     *RESUME_FREE,
+    "rare_event.threshold",
     "rare_event.max_levels",
     "rare_event.compare",
     "record",
@@ -200,7 +202,7 @@ def run_rare_event(scenario, run_dir, progress: bool = True):
     remove_temporaries(run_dir / "levels")
     atomic_write(run_dir / "config.yaml", lambda p: p.write_text(_yaml(config)))
     evaluate = Evaluator(scenario, settings, scenario.stream({}))
-    levels = load_levels(run_dir)
+    levels = answering(load_levels(run_dir), settings)
 
     def bar(level_index, b, total):
         desc = (
@@ -252,6 +254,16 @@ class _Bar:
     def __exit__(self, *exc):
         self.evaluate.bar = None
         self.bar.close()
+
+
+def answering(levels: list, settings) -> list:
+    """The stored levels up to the first that reached the threshold (all if none did):
+    the levels do not depend on the threshold, so a run continued with a higher one
+    keeps them, and one with a lower one answers from fewer."""
+    for i, level in enumerate(levels):
+        if subset.reached(level, settings.t, settings.p0):
+            return levels[: i + 1]
+    return levels
 
 
 def check_median(level0: subset.Level, settings: RareEvent) -> None:
@@ -385,7 +397,7 @@ def merge_runs(out, run_dirs) -> pd.DataFrame:
         config = read_config(d)
         studies.append(config_without(config, (*RARE_RESUME_FREE, "seed")))
         rows.append({"run": str(d), "seed": config["seed"], **last.to_dict()})
-    if any(s != studies[0] for s in studies[1:]):
+    if len({r["threshold"] for r in rows}) > 1 or any(s != studies[0] for s in studies[1:]):
         raise TmemError("the runs differ in more than their seeds: not one estimate")
     seeds = [r["seed"] for r in rows]
     if len(set(seeds)) < len(seeds):

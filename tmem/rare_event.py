@@ -28,7 +28,14 @@ from tmem import subset
 from tmem.errors import ConfigError, TmemError
 from tmem.scenario import RareEvent
 from tmem.stats import wilson_interval
-from tmem.store import RESUME_FREE, atomic_write, read_config, remove_temporaries, with_later_keys
+from tmem.store import (
+    RESUME_FREE,
+    atomic_write,
+    read_config,
+    remove_temporaries,
+    with_later_keys,
+    write_config,
+)
 from tmem.store import without as config_without
 
 #: Keys a resume may change besides those of a study: the threshold (the levels do not
@@ -192,15 +199,13 @@ def result_table(levels, settings: RareEvent, confidence: float) -> pd.DataFrame
 def run_rare_event(scenario, run_dir, progress: bool = True):
     """Run (or resume) the rare-event study of ``scenario`` (its ``rare_event``) in
     ``run_dir``; returns its table (:func:`result_table`)."""
-    from tmem.store import _yaml
-
     run_dir = Path(run_dir)
     settings = scenario.rare_event
     config = config_without(scenario.config, ("hydra",))
     check_resumable(run_dir, config)
     (run_dir / "levels").mkdir(parents=True, exist_ok=True)
     remove_temporaries(run_dir / "levels")
-    atomic_write(run_dir / "config.yaml", lambda p: p.write_text(_yaml(config)))
+    write_config(run_dir, config)
     evaluate = Evaluator(scenario, settings, scenario.stream({}))
     levels = answering(load_levels(run_dir), settings)
 

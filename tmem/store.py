@@ -91,8 +91,7 @@ class Store:
             folder.mkdir(parents=True, exist_ok=True)
         for folder in (store.dir, store.batches, store.records):
             remove_temporaries(folder)
-        text = _yaml(without(config, ("hydra",)))
-        atomic_write(store.dir / "config.yaml", lambda p: p.write_text(text))
+        write_config(store.dir, config)
         point_text = _yaml(store.point)
         atomic_write(store.dir / "point.yaml", lambda p: p.write_text(point_text))
         return store
@@ -323,6 +322,12 @@ def _literal(node):
     if isinstance(node, list):
         return [_literal(v) for v in node]
     return node.replace("${", "\\${") if isinstance(node, str) else node
+
+
+def write_config(run_dir, config: dict) -> None:
+    """``run_dir/config.yaml``: the resolved ``config`` (plain data) less Hydra's keys."""
+    text = _yaml(without(config, ("hydra",)))
+    atomic_write(Path(run_dir) / "config.yaml", lambda p: p.write_text(text))
 
 
 def with_later_keys(config: dict) -> dict:

@@ -6,7 +6,8 @@ Runs, into ``runs/`` beside this file (not in git; each resumable: rerun the com
 - ``mc_400_short``: plain Monte Carlo, 20,000 realisations at 400 km/h on a short window
   (20 m recorded after the default 20 m lead-in);
 - ``ss_400_short_b``: subset simulation there at a threshold plain Monte Carlo resolves
-  (P about 5e-3), with the plain study drawn over it;
+  (P about 9e-3), with the plain study drawn over it, and ``ss_400_short_b_seed{1..4}``,
+  four more seeds, merged;
 - ``ss_400_short_deep``: subset simulation there down to 1e-5-1e-6, and importance
   sampling about its failing states (``is_400_short_deep.csv``; :func:`importance`);
 - ``ss_{200,400}_{fixed,gaussian}``: the default window, unloading rate beyond 0.8, both
@@ -15,6 +16,7 @@ Runs, into ``runs/`` beside this file (not in git; each resumable: rerun the com
 then writes ``results.md`` (the tables of the README) and ``findings.csv`` here.
 
     python experiments/rare_event/run.py                    # everything, resumable
+    python experiments/rare_event/run.py --report           # the tables of finished runs
     python experiments/rare_event/run.py --only mc_400_short,ss_400_short_b
     python experiments/rare_event/run.py --runs /tmp/re --n 20 --mc 40 \
         --only mc_400_short,ss_400_short_b simulation.travel=2     # a look
@@ -33,18 +35,21 @@ import pandas as pd
 
 import tmem
 from tmem import subset
-from tmem.rare_event import Evaluator, load_levels, most_probable_failure
+from tmem.rare_event import Evaluator, load_levels, merge_runs, most_probable_failure
 from tmem.scenario import Scenario
 from tmem.stats import wilson_interval
 
 HERE = Path(__file__).resolve().parent
 SHORT = ["speed_kmh=400", "simulation.travel=20"]  # extra overrides may replace these
-#: Thresholds of the unloading rate: where plain Monte Carlo on the short window has P
-#: about 5e-3 (its 0.995 quantile in mc_400_short, 0.45), and the deep tail.
-T_BRUTE, T_DEEP = 0.45, 0.75
+#: Thresholds of the unloading rate on the short window: where plain Monte Carlo has P
+#: 9e-3 (chosen before it ran: 3e-3 to 1e-2 asked), and the deep tail (1e-5 to 1e-6 by
+#: the log-linear trend of its tail: 9e-3 at 0.45, 5e-5 at 0.6).
+T_BRUTE, T_DEEP = 0.45, 0.68
 LIMITS = (0.6, 0.65, 0.8)
 RARE = ["+study=rare_event", "rare_event.metric=unloading_rate"]
 IS_SAMPLES = 2000
+#: Independent subset runs at the brute-force threshold, merged (seed 0 is ss_400_short_b).
+SEEDS_B = (0, 1, 2, 3, 4)
 
 
 def runs(args) -> dict[str, list[str]]:
@@ -54,6 +59,8 @@ def runs(args) -> dict[str, list[str]]:
         "ss_400_short_b": [*SHORT, *RARE, f"rare_event.threshold={args.t_brute}"],
         "ss_400_short_deep": [*SHORT, *RARE, f"rare_event.threshold={args.t_deep}"],
     }
+    for seed in SEEDS_B[1:]:
+        out[f"ss_400_short_b_seed{seed}"] = [*out["ss_400_short_b"], f"seed={seed}"]
     for speed in (400, 200):
         for amplitudes in ("fixed", "gaussian"):
             out[f"ss_{speed}_{amplitudes}"] = [
@@ -113,10 +120,13 @@ def last(run_dir: Path) -> pd.Series:
 
 
 def at(run_dir: Path, threshold: float) -> dict:
-    """P beyond ``threshold`` from a run's levels (its exceedance curve), or the bound."""
+    """P beyond ``threshold`` from a run's levels: from the first level with ``N p0``
+    states beyond it (its exceedance curve there); ``reached`` False where none has."""
     levels = load_levels(run_dir)
+    first = [i for i, lv in enumerate(levels) if subset.reached(lv, threshold, 0.1)]
+    reached = bool(first)
+    levels = levels[: first[0] + 1] if first else levels
     p, cov = subset.estimate(levels, threshold, 0.1)
-    reached = bool(np.max(levels[-1].y) > threshold)
     lo, hi = subset.interval(p, cov, 0.95)
     return {"P": p, "cov": cov, "ci_low": lo, "ci_high": hi, "reached": reached}
 
@@ -129,6 +139,9 @@ def report(args) -> None:
         k = int((x > args.t_brute).sum())
         lo, hi = wilson_interval(k, len(x))
         s = last(b_dir)
+        seeds = [b_dir] + [args.runs / f"ss_400_short_b_seed{seed}" for seed in SEEDS_B[1:]]
+        seeds = [d for d in seeds if (d / "rare_event.csv").exists()]
+        merged = merge_runs(args.runs / "ss_400_short_b_merged", seeds).iloc[-1]
         lines += [
             "## Against brute force (5b)",
             "",
@@ -140,6 +153,9 @@ def report(args) -> None:
             f"[{lo:.4g}, {hi:.4g}] | {len(x)} |",
             f"| subset simulation | {s['probability']:.4g} (CoV {s['cov']:.3f}) | "
             f"[{s['ci_low']:.4g}, {s['ci_high']:.4g}] | {int(s['evaluations'])} |",
+            f"| subset simulation, {len(seeds)} seeds merged | {merged['probability']:.4g} "
+            f"(CoV {merged['cov']:.3f}) | [{merged['ci_low']:.4g}, {merged['ci_high']:.4g}] "
+            f"| {int(merged['evaluations'])} |",
             "",
         ]
     deep = args.runs / "ss_400_short_deep"
@@ -210,7 +226,10 @@ def main(argv: list[str]) -> None:
     parser.add_argument("--only", default="", help="comma-separated run names")
     parser.add_argument("--t-brute", type=float, default=T_BRUTE, help="5b's threshold")
     parser.add_argument("--t-deep", type=float, default=T_DEEP, help="5c's threshold")
+    parser.add_argument("--report", action="store_true", help="only write results.md")
     args, extra = parser.parse_known_args(argv)
+    if args.report:
+        return report(args)
     plan = runs(args)
     only = [n for n in args.only.split(",") if n] or list(plan)
     for name in only:

@@ -370,6 +370,8 @@ def write_rare_event_report(
         ax.axvline(b, color="0.8", lw=0.6)
     ax.axvline(t, color="k", lw=0.8, ls=":", label=f"threshold {t:g}")
     ax.set_yscale("log")
+    # The subset curve sets the scale: a GEV tail that ends below it would squash it.
+    ax.set_ylim(0.1 * np.nanmin(np.where(lo > 0, lo, curve["probability"])), 1.5)
     ax.set_xlabel(m)
     ax.set_ylabel(f"P({m} {'<' if settings.sign < 0 else '>'} x)")
     ax.legend(fontsize="small")

@@ -67,11 +67,20 @@ def runs(args) -> dict[str, list[str]]:
                 f"speed_kmh={speed}", f"irregularity.amplitudes={amplitudes}", *RARE,
                 f"rare_event.threshold={max(LIMITS)}",
             ]  # fmt: skip
+    # The cost check (5d): 1.5 N a level and 7 levels, P down to p0^6 = 1e-6 in 9,600
+    # evaluations at most.
+    out["ss_400_fixed"].append("rare_event.max_levels=7")
     return out
 
 
+#: N of a run against --n: more where the cost check asks a CoV of 0.3 at 1e-6, fewer at
+#: 200 km/h, where the limits lie beyond the levels' reach (the finding is a bound).
+N_FACTOR = {"ss_400_fixed": 1.5, "ss_200_fixed": 0.5, "ss_200_gaussian": 0.5}
+
+
 def command(name: str, overrides: list[str], args, extra: list[str]) -> list[str]:
-    more = [f"rare_event.n_per_level={args.n}"] if name.startswith("ss_") else []
+    n = max(int(args.n * N_FACTOR.get(name, 1.0)), 20)
+    more = [f"rare_event.n_per_level={n}"] if name.startswith("ss_") else []
     if name.startswith("ss_400_short"):
         more.append(f"rare_event.compare={args.runs / 'mc_400_short'}")
     return [sys.executable, "-m", "tmem.experiment", *overrides, *more, *extra,
@@ -87,32 +96,33 @@ def run(name: str, cmd: list[str]) -> float:
     return time.monotonic() - start
 
 
-def importance(args, overrides: list[str]) -> pd.DataFrame:
+def importance(args, overrides: list[str], shift: str) -> dict:
     """Importance sampling at ss_400_short_deep's threshold, the standard normal shifted
-    to the mean of the last level's failing states.
+    to ``mu``: ``least``, the failing evaluation of least ``|u|`` (SPEC 9), or ``mean``,
+    the mean of the last level's failing states.
 
-    SPEC 9 shifts it to the failure sample of least ``|u|``; in the model's 254
-    dimensions every sample has ``|u|`` near ``sqrt(254) = 16`` (the components the
-    response hardly feels), and the weights ``exp(-mu.u + |mu|^2 / 2)`` of a shift that
-    long are of order ``exp(-128)`` (seen: P = 3.5e-43 in a smoke run). The mean over the
-    failing states averages those components out and keeps the direction that fails."""
+    In the model's 254 dimensions every sample has ``|u|`` near ``sqrt(254) = 16``, most
+    of it in components the response hardly feels, so the weights of the ``least`` shift,
+    ``exp(-|mu|^2 / 2 - mu.z)``, scatter over many orders of magnitude; the ``mean``
+    averages those components out but, where failures come from several regions of
+    ``u``, may fall between them."""
     run_dir = args.runs / "ss_400_short_deep"
     scenario = Scenario.from_config(tmem.load_config(overrides))
     settings = scenario.rare_event
     levels = load_levels(run_dir)
-    top = levels[-1]
-    mu = top.u[top.y > settings.t].mean(axis=0)
-    failure = most_probable_failure(levels, settings.t)
+    if shift == "least":
+        mu = most_probable_failure(levels, settings.t)[3]
+    else:
+        mu = levels[-1].u[levels[-1].y > settings.t].mean(axis=0)
     evaluate = Evaluator(scenario, settings, scenario.stream({}))
     start = time.monotonic()
     p, cov, table = subset.importance_sampling(evaluate, mu, settings.t, args.is_n)
     lo, hi = subset.interval(p, cov, 0.95)
-    row = {"threshold": settings.threshold, "probability": p, "cov": cov, "ci_low": lo,
-           "ci_high": hi, "evaluations": args.is_n, "norm_mu": np.linalg.norm(mu),
-           "norm_least_failure": np.linalg.norm(failure[3]),
-           "seconds": time.monotonic() - start}  # fmt: skip
-    table.to_parquet(args.runs / "is_400_short_deep.parquet", index=False)
-    return pd.DataFrame([row])
+    table.to_parquet(args.runs / f"is_400_short_deep_{shift}.parquet", index=False)
+    return {"shift": shift, "threshold": settings.threshold, "probability": p, "cov": cov,
+            "ci_low": lo, "ci_high": hi, "evaluations": args.is_n,
+            "norm_mu": np.linalg.norm(mu), "failures": int((table["weight"] > 0).sum()),
+            "seconds": time.monotonic() - start}  # fmt: skip
 
 
 def last(run_dir: Path) -> pd.Series:
@@ -161,7 +171,7 @@ def report(args) -> None:
     deep = args.runs / "ss_400_short_deep"
     is_csv = args.runs / "is_400_short_deep.csv"
     if (deep / "rare_event.csv").exists() and is_csv.exists():
-        s, i = last(deep), pd.read_csv(is_csv).iloc[0]
+        s, shifts = last(deep), pd.read_csv(is_csv)
         lines += [
             "## The deep tail (5c)",
             "",
@@ -171,11 +181,15 @@ def report(args) -> None:
             "|---|---|---|---|---|",
             f"| subset simulation | {s['probability']:.4g} | {s['cov']:.3f} | "
             f"[{s['ci_low']:.4g}, {s['ci_high']:.4g}] | {int(s['evaluations'])} |",
-            f"| importance sampling at the most probable failure (|u| = "
-            f"{i['norm_mu']:.3g}) | {i['probability']:.4g} | {i['cov']:.3f} | "
-            f"[{i['ci_low']:.4g}, {i['ci_high']:.4g}] | {int(i['evaluations'])} |",
-            "",
         ]
+        names = {"least": "the failure of least |u|", "mean": "the failing states' mean"}
+        for i in shifts.itertuples():
+            lines.append(
+                f"| importance sampling about {names[i.shift]} (|mu| = {i.norm_mu:.3g}; "
+                f"{i.failures} failures) | {i.probability:.4g} | {i.cov:.3f} | "
+                f"[{i.ci_low:.4g}, {i.ci_high:.4g}] | {i.evaluations} |"
+            )
+        lines.append("")
     rows = []
     for speed in (200, 400):
         for amplitudes in ("fixed", "gaussian"):
@@ -236,7 +250,8 @@ def main(argv: list[str]) -> None:
         seconds = run(name, command(name, plan[name], args, extra))
         print(f"== {name}: {seconds:.0f} s", flush=True)
         if name == "ss_400_short_deep":
-            table = importance(args, command(name, plan[name], args, extra)[3:-1])
+            over = command(name, plan[name], args, extra)[3:-1]
+            table = pd.DataFrame([importance(args, over, shift) for shift in ("least", "mean")])
             table.to_csv(args.runs / "is_400_short_deep.csv", index=False)
             print(table.to_string(index=False), flush=True)
     report(args)

@@ -66,6 +66,7 @@ ALLOWED = {
     },
     "tmem.sweep": {
         "tmem.errors",
+        "tmem.rare_event",
         "tmem.sobol",
         "tmem.report",
         "tmem.scenario",

@@ -147,3 +147,19 @@ def test_a_lower_threshold_answers_from_the_stored_levels(whole, tmp_path):
     assert table.iloc[-1]["probability"] == p and table.iloc[-1]["cov"] == cov
     # Nothing was evaluated again: the stored levels are the same files.
     assert len(_levels(run_dir)) == len(levels)
+
+
+def test_a_multirun_over_seeds_is_merged_at_its_end(tmp_path):
+    import subprocess
+    import sys
+
+    command = [sys.executable, "-m", "tmem.experiment", "-m", *RARE, "seed=0,1",
+               f"hydra.sweep.dir={tmp_path}"]  # fmt: skip
+    proc = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert "tmem: 2 rare-event runs merged: P = " in proc.stdout
+    merged = pd.read_csv(tmp_path / "rare_event.csv")
+    assert merged["run"].tolist()[-1] == "combined" and merged["seed"].tolist()[:2] == [0, 1]
+    # The merge again, from the command line, gives the same table.
+    assert summarise([str(tmp_path)]) == 0
+    pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "rare_event.csv"), merged)

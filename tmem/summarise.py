@@ -13,7 +13,7 @@ from tmem.errors import TmemError
 from tmem.report import console_table
 from tmem.scenario import Outputs
 from tmem.study import write_outputs
-from tmem.sweep import job_dirs, write_sweep
+from tmem.sweep import job_dirs, merge_rare_events, rare_event_jobs, write_sweep
 
 USAGE = (
     "usage: python -m tmem.summarise RUN_DIR   (a job's run directory or a sweep directory)\n"
@@ -32,6 +32,8 @@ def summarise(run_dir) -> str:
         summary = write_outputs(run_dir, outputs)
         table = console_table(summary, outputs.statistics.confidence)
         return f"{table}\n\nrebuilt {run_dir}/summary.csv and report.md"
+    if rare_event_jobs(run_dir) and not job_dirs(run_dir):
+        return merge_rare_events(run_dir)
     if job_dirs(run_dir):
         table = write_sweep(run_dir, rebuild=True)
         return f"rebuilt {run_dir}/sweep.csv from {len(table)} jobs, and report.md"

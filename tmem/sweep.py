@@ -100,11 +100,41 @@ def write_sensitivity(sweep_dir: Path, table: pd.DataFrame, design, confidence: 
     write_sensitivity_report(sweep_dir, design, per_sample, idx, confidence)
 
 
+def rare_event_jobs(sweep_dir) -> list[Path]:
+    """The finished rare-event runs of a sweep's jobs, in job order."""
+    found = [p.parent for p in Path(sweep_dir).glob("*/rare_event.csv")]
+    return sorted(
+        found, key=lambda p: (not p.name.isdigit(), int(p.name) if p.name.isdigit() else 0, p.name)
+    )
+
+
+def merge_rare_events(sweep_dir) -> str:
+    """Merge a sweep's rare-event jobs (other seeds) into ``sweep_dir/rare_event.csv``;
+    returns what to print."""
+    from tmem.rare_event import merge_runs
+
+    jobs = rare_event_jobs(sweep_dir)
+    table = merge_runs(sweep_dir, jobs)
+    last = table.iloc[-1]
+    return (
+        f"tmem: {len(jobs)} rare-event runs merged: P = {last['probability']:.5g}, CoV "
+        f"{last['cov']:.3f}, interval [{last['ci_low']:.5g}, {last['ci_high']:.5g}] in "
+        f"{sweep_dir}/rare_event.csv"
+    )
+
+
 class SweepSummary(Callback):
-    """Hydra callback: aggregate the jobs when a multirun ends."""
+    """Hydra callback: aggregate the jobs when a multirun ends (merge them, for
+    rare-event runs of other seeds)."""
 
     def on_multirun_end(self, config: DictConfig, **kwargs) -> None:
         sweep_dir = config.hydra.sweep.dir
+        if rare_event_jobs(sweep_dir) and not job_dirs(sweep_dir):
+            try:
+                print(merge_rare_events(sweep_dir))
+            except TmemError as err:
+                print(f"tmem: the rare-event runs were not merged: {err}")
+            return
         table = write_sweep(sweep_dir)
         print(f"tmem: sweep of {len(table)} grid points summarised in {sweep_dir}/sweep.csv")
         if (Path(sweep_dir) / "sensitivity.csv").exists():

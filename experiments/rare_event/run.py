@@ -10,6 +10,7 @@ Runs, into ``runs/`` beside this file (not in git; each resumable: rerun the com
   four more seeds, merged;
 - ``ss_400_short_deep``: subset simulation there down to 1e-5-1e-6, and importance
   sampling about its failing states (``is_400_short_deep.csv``; :func:`importance`);
+  ``ss_400_short_deep_seed1``, another seed;
 - ``ss_{200,400}_{fixed,gaussian}``: the default window, unloading rate beyond 0.8, both
   amplitude models: P beyond 0.6, 0.65 and 0.8 from each run's exceedance curve;
 
@@ -61,6 +62,7 @@ def runs(args) -> dict[str, list[str]]:
     }
     for seed in SEEDS_B[1:]:
         out[f"ss_400_short_b_seed{seed}"] = [*out["ss_400_short_b"], f"seed={seed}"]
+    out["ss_400_short_deep_seed1"] = [*out["ss_400_short_deep"], "seed=1"]
     for speed in (400, 200):
         for amplitudes in ("fixed", "gaussian"):
             out[f"ss_{speed}_{amplitudes}"] = [
@@ -131,17 +133,25 @@ def last(run_dir: Path) -> pd.Series:
 
 def at(run_dir: Path, threshold: float) -> dict:
     """P beyond ``threshold`` from a run's levels: from the first level with ``N p0``
-    states beyond it (its exceedance curve there); ``reached`` False where none has."""
+    states beyond it (its exceedance curve there). Where no level has, ``reached`` is
+    False and ``bound`` is the upper 95 % bound of reaching the last level times the upper
+    Wilson bound of its fraction beyond ``threshold``."""
     levels = load_levels(run_dir)
     first = [i for i, lv in enumerate(levels) if subset.reached(lv, threshold, 0.1)]
     reached = bool(first)
     levels = levels[: first[0] + 1] if first else levels
     p, cov = subset.estimate(levels, threshold, 0.1)
     lo, hi = subset.interval(p, cov, 0.95)
-    return {"P": p, "cov": cov, "ci_low": lo, "ci_high": hi, "reached": reached}
+    top = levels[-1]
+    reach, cov2 = subset.reach(levels[:-1], 0.1)
+    k = int(np.count_nonzero(top.y > threshold))
+    bound = subset.interval(reach, np.sqrt(cov2), 0.95)[1] * wilson_interval(k, top.n)[1]
+    return {"P": p, "cov": cov, "ci_low": lo, "ci_high": hi, "reached": reached,
+            "bound": np.nan if reached else bound}  # fmt: skip
 
 
 def report(args) -> None:
+    args.out.mkdir(parents=True, exist_ok=True)
     lines = ["# Rare-event results (written by run.py)", ""]
     mc_dir, b_dir = args.runs / "mc_400_short", args.runs / "ss_400_short_b"
     if (mc_dir / "realisations.parquet").exists() and (b_dir / "rare_event.csv").exists():
@@ -197,7 +207,8 @@ def report(args) -> None:
             if not (run_dir / "rare_event.csv").exists():
                 continue
             table = pd.read_csv(run_dir / "rare_event.csv")
-            deepest = table["threshold"].iloc[-2 if len(table) > 1 else 0]
+            row = table.iloc[-2 if len(table) > 1 else 0]
+            deepest = f"{row['threshold']:.3f} at {row['probability']:.2g}"
             for limit in LIMITS:
                 r = at(run_dir, limit)
                 rows.append(
@@ -207,7 +218,7 @@ def report(args) -> None:
                         "limit": limit,
                         **r,
                         "evaluations": int(table["evaluations"].iloc[-1]),
-                        "deepest_threshold": deepest,
+                        "deepest_level": deepest,
                     }
                 )
     if rows:
@@ -216,16 +227,19 @@ def report(args) -> None:
         lines += [
             "## Findings (6): default window, P(unloading rate > limit)",
             "",
-            "| speed | amplitudes | limit | P | CoV | 95 % interval | evaluations |",
-            "|---|---|---|---|---|---|---|",
+            "| speed | amplitudes | limit | P | CoV | 95 % interval | deepest level "
+            "| evaluations |",
+            "|---|---|---|---|---|---|---|---|",
         ]
         for r in findings.itertuples():
-            p = f"{r.P:.3g}" if r.reached else f"< {r.ci_high if r.P else r.deepest_threshold:.3g}"
+            if r.reached:
+                p, cov, ci = f"{r.P:.3g}", f"{r.cov:.3f}", f"[{r.ci_low:.3g}, {r.ci_high:.3g}]"
+            else:
+                p, cov, ci = f"< {r.bound:.2g}", "", ""
             lines.append(
-                f"| {r.speed_kmh} | {r.amplitudes} | {r.limit} | {p} | {r.cov:.3f} | "
-                f"[{r.ci_low:.3g}, {r.ci_high:.3g}] | {r.evaluations} |"
+                f"| {r.speed_kmh} | {r.amplitudes} | {r.limit} | {p} | {cov} | {ci} | "
+                f"{r.deepest_level} | {r.evaluations} |"
             )
-    args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "results.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

@@ -131,5 +131,6 @@ def test_rare_event_commands_run_and_report(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "## Against brute force (5b)" in proc.stdout and "## The deep tail (5c)" in proc.stdout
     table = pd.read_csv(tmp_path / "is_400_short_deep.csv")
-    assert table["evaluations"].item() == 16 and table["norm_mu"].item() > 0
+    assert table["shift"].tolist() == ["least", "mean"]
+    assert (table["evaluations"] == 16).all() and (table["norm_mu"] > 0).all()
     assert (tmp_path / "results.md").read_text().startswith("# Rare-event results")

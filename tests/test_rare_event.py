@@ -57,6 +57,16 @@ def test_a_run_writes_its_files_and_its_answer(whole):
     report = (run_dir / "report.md").read_text()
     assert f"= {last['probability']:.5g}** per passage, CoV {last['cov']:.3f}" in report
     assert f"[{last['ci_low']:.5g}, {last['ci_high']:.5g}]" in report
+    # The recording: the two passages, their series named apart, the curve, the levels.
+    from test_recording import read_rrd
+
+    data, blueprint = read_rrd(run_dir / "recording.rrd")
+    for k in (1, 2):
+        force = data[f"/records/{k}/contact_force"]
+        assert force["static SeriesLines:names"][0][0] == f"record {k}, wheel 1"
+        assert f"/track/{k}/layers/rail" in data
+    assert "/exceedance" in data and "/summary" in data
+    assert "moving track, the most probable failure" in "\n".join(blueprint)
     # The states a level stored are the evaluations that made them.
     accepted = samples[samples["accepted"]]
     assert set(np.round(levels[-1].y, 6)) <= set(np.round(accepted["y"], 6))

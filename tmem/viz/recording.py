@@ -187,7 +187,8 @@ def _series_columns(series: pd.DataFrame, name: str) -> list[str]:
     return [c for c in series.columns if c.startswith(f"{name}_")]
 
 
-def _log_series(rec, r: int, series: pd.DataFrame, distance) -> None:
+def _log_series(rec, r: int, series: pd.DataFrame, distance, label: str = "") -> None:
+    """Record ``r``'s time series; each series named by its wheel, after ``label``."""
     indexes = _time_columns(series["t"], distance)
     for name, (scale, _) in SERIES_UNITS.items():
         cols = _series_columns(series, name)
@@ -199,6 +200,7 @@ def _log_series(rec, r: int, series: pd.DataFrame, distance) -> None:
             if name in CARBODY
             else [f"wheel {c.rsplit('_', 1)[1]}" for c in cols]
         )
+        names = [f"{label}, {n}" if label else n for n in names]
         colours = [WHEEL_COLOURS[k % len(WHEEL_COLOURS)] for k in range(len(cols))]
         _scalars(rec, f"records/{r}/{name}", indexes, values, names, colours)
 
@@ -453,11 +455,12 @@ def _study_blueprint(
 
 
 # -- a rare-event study -------------------------------------------------------------------
-def _log_records(rec, records, frames, samples, scene) -> None:
-    """The time series, moving track and irregularity of every record of a store."""
+def _log_records(rec, records, frames, samples, scene, labels=None) -> None:
+    """The time series, moving track and irregularity of every record of a store; the
+    series named after ``labels[r]`` where given."""
     for r, series in sorted(records.items()):
         distance = None if scene is None else scene[0]["speed"] * series["t"] - scene[0]["lead_in"]
-        _log_series(rec, r, series, distance)
+        _log_series(rec, r, series, distance, (labels or {}).get(r, ""))
         if scene is not None and r in frames and len(frames[r]):
             _log_track(rec, r, frames[r], series, scene)
         if r in samples:
@@ -477,7 +480,8 @@ def write_rare_event_recording(run_dir, table: pd.DataFrame, settings, picks: di
     figure = run_dir / "figures" / "exceedance.png"
 
     def log(rec):
-        _log_records(rec, records, frames, samples, scene)
+        labels = {k: f"record {k}" for k in records}
+        _log_records(rec, records, frames, samples, scene, labels)
         rec.log("exceedance", rr.EncodedImage(path=figure), static=True)
         lines = [f"# P({settings.metric} {settings.beyond} {settings.threshold:g})", ""]
         if scene is not None:

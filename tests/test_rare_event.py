@@ -173,3 +173,8 @@ def test_a_multirun_over_seeds_is_merged_at_its_end(tmp_path):
     # The merge again, from the command line, gives the same table.
     assert summarise([str(tmp_path)]) == 0
     pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "rare_event.csv"), merged)
+
+
+def test_a_run_directory_of_another_config_is_refused(refused, whole):
+    code, out = refused([*RARE, "rare_event.p0=0.2", f"hydra.run.dir={whole[0]}"])
+    assert code == 2 and "holds results of a different config" in out.err, out.err

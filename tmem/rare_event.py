@@ -31,9 +31,8 @@ from tmem.stats import wilson_interval
 from tmem.store import (
     RESUME_FREE,
     atomic_write,
-    read_config,
+    check_compatible,
     remove_temporaries,
-    with_later_keys,
     write_config,
 )
 from tmem.store import without as config_without
@@ -161,13 +160,7 @@ def load_levels(run_dir: Path) -> list[subset.Level]:
 
 def check_resumable(run_dir: Path, config: dict) -> None:
     """Refuse a run directory that holds levels of another config."""
-    if (run_dir / "config.yaml").exists() and any((run_dir / "levels").glob("level_*.npz")):
-        stored = with_later_keys(read_config(run_dir))
-        if config_without(stored, RARE_RESUME_FREE) != config_without(config, RARE_RESUME_FREE):
-            raise TmemError(
-                f"{run_dir}: holds levels of a different config; choose another run "
-                "directory (hydra.run.dir=...) to start afresh"
-            )
+    check_compatible(run_dir, config, "levels/level_*.npz", RARE_RESUME_FREE)
 
 
 # -- the study ----------------------------------------------------------------------------

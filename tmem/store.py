@@ -243,14 +243,16 @@ def _read(path: Path) -> pd.DataFrame:
         ) from None
 
 
-def check_compatible(run_dir: Path, config: dict) -> None:
-    """Refuse ``run_dir`` if it holds batches of a config other than ``config`` (plain
-    data; up to the keys a resume may change)."""
+def check_compatible(
+    run_dir: Path, config: dict, results: str = "batches/batch_*.parquet", free=RESUME_FREE
+) -> None:
+    """Refuse ``run_dir`` if it holds ``results`` (a glob) of a config other than
+    ``config`` (plain data; up to the ``free`` keys a resume may change)."""
     run_dir = Path(run_dir)
-    if (run_dir / "config.yaml").exists() and any((run_dir / "batches").glob("batch_*.parquet")):
+    if (run_dir / "config.yaml").exists() and any(run_dir.glob(results)):
         stored = _load_yaml(run_dir / "config.yaml")
-        if not isinstance(stored, dict) or without(with_later_keys(stored), RESUME_FREE) != (
-            without(config, RESUME_FREE)
+        if not isinstance(stored, dict) or without(with_later_keys(stored), free) != (
+            without(config, free)
         ):
             raise TmemError(
                 f"{run_dir}: holds results of a different config; "

@@ -53,7 +53,7 @@ ALLOWED = {
         "tmem.viz",
     },  # fmt: skip
     "tmem.shards": {"tmem.errors", "tmem.store", "tmem.study"},
-    "tmem.subset": {"tmem.irregularity.synthesis"},
+    "tmem.subset": set(),
     "tmem.rare_event": {
         "tmem.errors",
         "tmem.report",

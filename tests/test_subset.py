@@ -6,11 +6,17 @@ import pytest
 from scipy.special import ndtr, ndtri
 
 from tmem import subset
+from tmem.irregularity.synthesis import rng_for
 
 #: u's dimension in the default study (254 bins of power in the default band and record).
 D = 254
 RUNS = 50
 N, P0 = 1000, 0.1
+
+
+def standard_normals(seed: int, n: int, d: int) -> np.ndarray:
+    """Level 0: ``n`` standard-normal vectors from ``(seed, i)``, as a study draws them."""
+    return np.stack([rng_for(seed, i).standard_normal(d) for i in range(n)])
 
 
 def linear(beta: float):
@@ -41,7 +47,7 @@ def test_subset_simulation_is_unbiased_and_states_its_scatter(case):
     g, t, exact = CASES[case]
     estimates, covs = [], []
     for run in range(RUNS):
-        levels = subset.run(g, subset.standard_normals(10_000 + run, N, D), t, P0, seed=run)
+        levels = subset.run(g, standard_normals(10_000 + run, N, D), t, P0, seed=run)
         p, cov = subset.estimate(levels, t, P0)
         estimates.append(p)
         covs.append(cov)
@@ -60,7 +66,7 @@ def test_every_state_is_its_response_in_its_level_and_reproducible():
     def g(u):  # row by row: a matrix product's bits depend on its shape
         return np.array([series(row[None, :])[0] for row in u])
 
-    u0 = subset.standard_normals(3, N, D)
+    u0 = standard_normals(3, N, D)
     levels = subset.run(g, u0, t, P0, seed=3)
     for level in levels:
         np.testing.assert_array_equal(g(level.u), level.y)  # each state is its response

@@ -51,7 +51,7 @@ def main(cfg: DictConfig) -> None:
             from tmem.rare_event import run_rare_event
 
             table = run_rare_event(scenario, run_dir)
-            print(rare_event_lines(table, scenario.rare_event, run_dir))
+            print(rare_event_lines(table, scenario, run_dir))
             return
         summary = run_study(scenario, run_dir, point)
     except TmemError as err:
@@ -75,24 +75,13 @@ def main(cfg: DictConfig) -> None:
     print(f"open the recording with: rerun {Path(run_dir) / 'recording.rrd'}")
 
 
-def rare_event_lines(table, settings, run_dir) -> str:
+def rare_event_lines(table, scenario, run_dir) -> str:
     """What a finished rare-event study prints: the levels and the answer."""
-    from tmem.report import _fmt
+    from tmem.report import rare_event_answer
 
-    last = table.iloc[-1]
-    head = f"P({settings.metric} {settings.beyond} {settings.threshold:g})"
-    if last["reached"]:
-        answer = (
-            f"{head} = {_fmt(last['probability'])} per passage, CoV {last['cov']:.3f}, "
-            f"interval [{_fmt(last['ci_low'])}, {_fmt(last['ci_high'])}]"
-        )
-    else:
-        answer = (
-            f"{head} < {_fmt(last['ci_high'])}: rare_event.max_levels="
-            f"{settings.max_levels} ended before the threshold"
-        )
+    answer = rare_event_answer(table, scenario.rare_event, scenario.statistics.confidence)
     return (
-        f"{table.to_string(index=False)}\n\n{answer}; {int(last['evaluations'])} "
+        f"{table.to_string(index=False)}\n\n{answer}; {int(table['evaluations'].iloc[-1])} "
         f"evaluations\nresults in {run_dir} (rare_event.csv, report.md, recording.rrd)\n"
         f"open the recording with: rerun {Path(run_dir) / 'recording.rrd'}"
     )

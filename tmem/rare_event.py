@@ -18,6 +18,7 @@ candidate. The run directory holds::
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -202,13 +203,18 @@ def run_rare_event(scenario, run_dir, progress: bool = True):
     evaluate = Evaluator(scenario, settings, scenario.stream({}))
     levels = answering(load_levels(run_dir), settings)
 
-    def bar(level_index, b, total):
-        desc = (
-            "level 0"
-            if level_index == 0
-            else f"level {level_index}, {settings.metric} {settings.beyond} {settings.sign * b:.4g}"
-        )
-        return tqdm(total=total, unit="passage", desc=desc, disable=not progress)
+    @contextmanager
+    def level_bar(index, b, total):
+        """A progress bar for one level, fed by the evaluator's batches."""
+        desc = f"level {index}"
+        if index:
+            desc += f", {settings.metric} {settings.beyond} {settings.sign * b:.4g}"
+        with tqdm(total=total, unit="passage", desc=desc, disable=not progress) as bar:
+            evaluate.bar = bar
+            try:
+                yield
+            finally:
+                evaluate.bar = None
 
     def on_level(level):
         if level.index == 0:
@@ -226,7 +232,7 @@ def run_rare_event(scenario, run_dir, progress: bool = True):
         evaluate.runner.seed,
         levels,
         on_level,
-        lambda i, b, n: _Bar(evaluate, bar(i, b, n)),
+        level_bar,
     )
     confidence = scenario.statistics.confidence
     table = result_table(levels, settings, confidence)
@@ -237,21 +243,6 @@ def run_rare_event(scenario, run_dir, progress: bool = True):
     atomic_write(run_dir / "samples.parquet", lambda p: samples.to_parquet(p, index=False))
     write_outputs(run_dir, scenario, settings, levels, table, evaluate)
     return table
-
-
-class _Bar:
-    """A progress bar for one level, fed by the evaluator's batches."""
-
-    def __init__(self, evaluate: Evaluator, bar):
-        self.evaluate, self.bar = evaluate, bar
-
-    def __enter__(self):
-        self.evaluate.bar = self.bar
-        return self
-
-    def __exit__(self, *exc):
-        self.evaluate.bar = None
-        self.bar.close()
 
 
 def answering(levels: list, settings) -> list:

@@ -292,19 +292,7 @@ def write_rare_event_report(
     last = table.iloc[-1]
     m, beyond, t = settings.metric, settings.beyond, settings.threshold
     irr = scenario.irregularity
-    if last["reached"]:
-        answer = (
-            f"**P({m} {beyond} {t:g}) = {_fmt(last['probability'])}** per passage, "
-            f"CoV {last['cov']:.3f}, {conf} interval [{_fmt(last['ci_low'])}, "
-            f"{_fmt(last['ci_high'])}]"
-        )
-    else:
-        answer = (
-            f"**P({m} {beyond} {t:g}) < {_fmt(last['ci_high'])}** per passage (upper "
-            f"{conf} bound): {settings.max_levels} levels reached {m} "
-            f"{_fmt(table['threshold'].iloc[-2]) if len(table) > 1 else 'level 0'} "
-            "only; raise rare_event.max_levels to go on"
-        )
+    answer = rare_event_answer(table, settings, confidence, "**")
     out = [
         "# tmem rare-event report",
         "",
@@ -404,6 +392,22 @@ def write_rare_event_report(
     path = run_dir / "report.md"
     _write(path, "\n".join(out) + "\n")
     return path
+
+
+def rare_event_answer(table: pd.DataFrame, settings, confidence: float, emphasis="") -> str:
+    """The answer of a rare-event run in one line, from its last row (``emphasis``
+    around the probability, e.g. ``**`` in Markdown)."""
+    last, e = table.iloc[-1], emphasis
+    head = f"P({settings.metric} {settings.beyond} {settings.threshold:g})"
+    conf = f"{100 * confidence:g} %"
+    if last["reached"]:
+        return (f"{e}{head} = {_fmt(last['probability'])}{e} per passage, CoV "
+                f"{last['cov']:.3f}, {conf} interval [{_fmt(last['ci_low'])}, "
+                f"{_fmt(last['ci_high'])}]")  # fmt: skip
+    deepest = _fmt(table["threshold"].iloc[-2]) if len(table) > 1 else "level 0"
+    return (f"{e}{head} < {_fmt(last['ci_high'])}{e} per passage (upper {conf} bound): "
+            f"{settings.max_levels} levels reached {settings.metric} {deepest} only; raise "
+            "rare_event.max_levels to go on")  # fmt: skip
 
 
 def stats_band(curve: pd.DataFrame, confidence: float):

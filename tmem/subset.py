@@ -19,7 +19,7 @@ one call of ``evaluate`` per chain step, with every chain's candidate.
 Random numbers: chain ``j`` of level ``i`` draws its ``xi`` in order from the stream
 ``(seed, STREAM_TAG, i, j)``, step after step, so a run is the same whatever the batch
 size of ``evaluate``; level 0's ``u`` is the caller's (a study's realisations
-``0 .. N - 1``).
+``0 .. N - 1``). No engine and no config: :mod:`tmem.rare_event` brings both.
 """
 
 from __future__ import annotations
@@ -274,14 +274,6 @@ def run(
             on_level(level)
         levels.append(level)
     return levels
-
-
-def standard_normals(seed: int, n: int, d: int) -> np.ndarray:
-    """``n`` independent standard-normal vectors of dimension ``d`` from ``(seed, i)``
-    (for tests and analytic limit states: a study's level 0 is its realisations)."""
-    from tmem.irregularity.synthesis import rng_for
-
-    return np.stack([rng_for(seed, i).standard_normal(d) for i in range(n)])
 
 
 #: Marks the importance sampler's streams.

@@ -88,6 +88,9 @@ AGREEMENT = {
     "crh3-x-start": (["irregularity=chinese", "simulation.x_start=3.7"], None),
     # Elements of many lengths, pads in coarse elements anywhere along them.
     "crh3-graded": (["irregularity=chinese", "track.mesh.grading=graded"], None),
+    # A train: 12 wheels, the car bodies coupled (SPEC 3.1).
+    "train-3-cars": (["irregularity=chinese", "vehicle.cars=3", "vehicle.coupler_k=2e6",
+                      "vehicle.coupler_c=2e4"], None),
     "moving-load": (["vehicle=moving_load", "vehicle.positions=[0,2.5]",
                      "vehicle.forces=[70e3,60e3]"], None),
 }  # fmt: skip

@@ -40,6 +40,11 @@ class SupportConfig:
 
 
 @dataclass
+class ContinuousSupportConfig(SupportConfig):
+    width: float = MISSING
+
+
+@dataclass
 class PadConfig(SupportConfig):
     spacing: float = MISSING
 
@@ -51,7 +56,8 @@ class MeshConfig:
 
     grading: str = MISSING
     element_length: float = MISSING
-    length: float = MISSING
+    length: float | None = MISSING
+    margin: float = MISSING
     fine_zone: float = MISSING
     growth: float = MISSING
     coarse_length: float = MISSING
@@ -63,8 +69,8 @@ class TrackConfig:
     beam: str = MISSING
     boundary: str = MISSING
     pad: PadConfig = MISSING
-    mortar: SupportConfig = MISSING
-    subgrade: SupportConfig = MISSING
+    mortar: ContinuousSupportConfig = MISSING
+    subgrade: ContinuousSupportConfig = MISSING
     rail: LayerConfig = MISSING
     slab: LayerConfig = MISSING
     base: LayerConfig = MISSING
@@ -93,6 +99,10 @@ class HalfCarConfig:
     cs: float = MISSING
     lw: float = MISSING
     lb: float = MISSING
+    cars: int = MISSING
+    car_length: float = MISSING
+    coupler_k: float = MISSING
+    coupler_c: float = MISSING
     contact: ContactConfig = MISSING
 
 

@@ -8,7 +8,20 @@ wheels) and per wheel ``contact_force_max_j``, ``contact_force_min_j``,
 over wheels (two wheels off for one step count two steps), ``unloaded_time_any`` (s) the
 time during which at least one wheel is off; ``unloading_rate``
 ``max_j (P0_j - min F_j) / P0_j`` with ``P0_j`` the static wheel load;
-``carbody_acc_max`` and ``carbody_acc_rms`` (m/s^2).
+``carbody_acc_max`` and ``carbody_acc_rms`` (m/s^2) and ``sperling_wz`` (-) of the worst
+car, and with several cars each car's as ``carbody_acc_max_car{k}`` etc. (``k`` = 1 rear).
+
+Designer's outputs (every model, SPEC 7): ``pad_force_max`` (N), ``mortar_stress_max`` and
+``subgrade_stress_max`` (Pa), the largest compressive load over the window of the probes of
+:meth:`tmem.model.track.Track.load_probes` (each pad at its position; the mortar and the
+subgrade at every element's midpoint, divided by the width that carries them).
+
+The Sperling index (GB 5599 / UIC 513 form) of an acceleration series ``a(t)`` sampled at
+``dt``: one-sided amplitudes ``a_i = 2 |A_i| / N`` (cm/s^2) of its DFT lines ``f_i``
+(Hz) in 0.5-40 Hz, ``Wz = 0.896 (sum_i a_i^3 F(f_i) / f_i)^(1/10)``, which is
+``(sum_i Wz_i^10)^(1/10)`` with ``Wz_i = 0.896 (a_i^3 F(f_i) / f_i)^(1/10)``; the
+vertical weighting ``F(f) = 0.325 f^2`` (0.5-5.9 Hz), ``400 / f^2`` (5.9-20 Hz), 1 above.
+A pure sine of amplitude ``a`` on a line gives the single-line formula.
 
 The car-body acceleration is taken from the car body's equation of motion at the new
 step, ``a = (f_g - (C_U V)_body - (K_U Z)_body) / m_v`` (no contact force acts on the car
@@ -17,6 +30,8 @@ Newmark's recursion ``a_(n+1) = a0 dZ - a2 V - a_n`` carries along undamped.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -31,98 +46,145 @@ HEADLINE = {
     "base_displacement_max": (1e3, "mm"),
     "carbody_acc_max": (1.0, "m/s^2"),
     "carbody_acc_rms": (1.0, "m/s^2"),
+    "sperling_wz": (1.0, "-"),
+    "pad_force_max": (1e-3, "kN"),
+    "mortar_stress_max": (1e-3, "kPa"),
+    "subgrade_stress_max": (1e-3, "kPa"),
 }
+#: The designer's load metrics, in the order of the probes' groups.
+LOAD_METRICS = ("pad_force_max", "mortar_stress_max", "subgrade_stress_max")
+#: Per-car metrics (suffixed ``_car{k}`` with several cars).
+CAR_METRICS = ("carbody_acc_max", "carbody_acc_rms", "sperling_wz")
+SPERLING_BAND = (0.5, 40.0)  # Hz
 
 
-def carbody_acceleration(model, Z: np.ndarray, Vel: np.ndarray) -> float:
-    """Car-body vertical acceleration (m/s^2) from its equation of motion; 0 without a
-    vehicle."""
+def carbody_acceleration(model, Z: np.ndarray, Vel: np.ndarray) -> np.ndarray:
+    """Each car body's vertical acceleration (m/s^2, rear car first) from its equation of
+    motion; empty without a vehicle."""
     if model.vehicle is None:
-        return 0.0
+        return np.zeros(0)
     v = model.vehicle
-    body = v.carbody_dof
+    body = v.carbody_dofs
     zu, vu = Z[model.n_track :], Vel[model.n_track :]
     force = v.gravity[body] - v.C[body] @ vu - v.K[body] @ zu
-    return float(force / v.M[body, body])
+    return force / v.M[body, body]
+
+
+def sperling_weighting(f: np.ndarray) -> np.ndarray:
+    """GB 5599 vertical weighting ``F(f)`` (-) at frequencies ``f`` (Hz)."""
+    f = np.asarray(f, dtype=float)
+    return np.where(f < 5.9, 0.325 * f**2, np.where(f < 20.0, 400.0 / f**2, 1.0))
+
+
+def sperling_wz(acc: np.ndarray, dt: float) -> np.ndarray:
+    """Sperling index ``Wz`` (-) of each column of ``acc`` (m/s^2, ``[n_t, k]``) sampled
+    at ``dt`` (s), over the DFT lines in :data:`SPERLING_BAND` (module docstring)."""
+    acc = np.asarray(acc, dtype=float)
+    n = acc.shape[0]
+    f = np.fft.rfftfreq(n, dt)
+    band = (f >= SPERLING_BAND[0]) & (f <= SPERLING_BAND[1])
+    amplitude = 2.0 * np.abs(np.fft.rfft(acc, axis=0)[band]) / n * 100.0  # cm/s^2
+    weight = (sperling_weighting(f[band]) / f[band])[:, None]
+    return 0.896 * np.sum(amplitude**3 * weight, axis=0) ** 0.1
+
+
+@dataclass
+class Reductions:
+    """One realisation's running reductions over ``n`` recorded steps: least deflection
+    per layer (m), per-wheel max/min force (N) and unloaded steps, the steps with any
+    wheel unloaded, per car max |acceleration| and sum of its squares, the largest
+    compressive load per group of :data:`LOAD_METRICS` (N, Pa) and each car body's
+    acceleration series (m/s^2, ``[n, n_cars]``)."""
+
+    layer_min: np.ndarray
+    f_max: np.ndarray
+    f_min: np.ndarray
+    unloaded: np.ndarray
+    unloaded_any: int
+    acc_max: np.ndarray
+    acc_sq: np.ndarray
+    loads: np.ndarray
+    acc_series: np.ndarray
+    n: int
 
 
 class MetricsAccumulator:
     """Running reduction of one realisation's metrics, updated once per recorded step."""
 
-    def __init__(self, n_wheels: int, static_loads: np.ndarray, dt: float):
-        self.n_wheels = n_wheels
+    def __init__(self, n_wheels: int, n_cars: int, static_loads: np.ndarray, dt: float):
         self.static_loads = np.asarray(static_loads, dtype=float)
         self.dt = dt
-        self.layer_min = np.full(3, np.inf)
-        self.f_max = np.full(n_wheels, -np.inf)
-        self.f_min = np.full(n_wheels, np.inf)
-        self.unloaded = np.zeros(n_wheels, dtype=np.int64)
-        self.unloaded_any = 0
-        self.acc_max = 0.0
-        self.acc_sq = 0.0
-        self.n = 0
+        self.r = Reductions(
+            np.full(3, np.inf), np.full(n_wheels, -np.inf), np.full(n_wheels, np.inf),
+            np.zeros(n_wheels, dtype=np.int64), 0, np.zeros(n_cars), np.zeros(n_cars),
+            np.full(len(LOAD_METRICS), -np.inf), np.zeros((0, n_cars)), 0,
+        )  # fmt: skip
+        self._acc = []
 
-    def update(self, layer_min: np.ndarray, forces: np.ndarray, carbody_acc: float):
-        """Fold in one step: minimum deflection per layer (m), wheel forces (N), car-body
-        acceleration (m/s^2)."""
-        self.layer_min = np.minimum(self.layer_min, layer_min)
-        self.n += 1
-        if self.n_wheels:
-            self.f_max = np.maximum(self.f_max, forces)
-            self.f_min = np.minimum(self.f_min, forces)
-            self.unloaded += forces <= 0.0
-            self.unloaded_any += int(np.any(forces <= 0.0))
-            self.acc_max = max(self.acc_max, abs(carbody_acc))
-            self.acc_sq += carbody_acc**2
+    def update(self, layer_min, forces, carbody_acc, loads):
+        """Fold in one step: least deflection per layer (m), wheel forces (N), car-body
+        accelerations (m/s^2), the step's largest load per group (N, Pa)."""
+        r = self.r
+        r.layer_min = np.minimum(r.layer_min, layer_min)
+        r.loads = np.maximum(r.loads, loads)
+        r.n += 1
+        if len(r.f_max):
+            r.f_max = np.maximum(r.f_max, forces)
+            r.f_min = np.minimum(r.f_min, forces)
+            r.unloaded += forces <= 0.0
+            r.unloaded_any += int(np.any(forces <= 0.0))
+            r.acc_max = np.maximum(r.acc_max, np.abs(carbody_acc))
+            r.acc_sq += carbody_acc**2
+            self._acc.append(carbody_acc)
 
     def result(self) -> dict[str, float]:
-        return metrics_from_reductions(
-            self.layer_min,
-            self.f_max,
-            self.f_min,
-            self.unloaded,
-            self.unloaded_any,
-            self.acc_max,
-            self.acc_sq,
-            self.n,
-            self.static_loads,
-            self.dt,
-        )
+        if self._acc:
+            self.r.acc_series = np.array(self._acc)
+        return metrics_from_reductions(self.r, self.static_loads, self.dt)
 
 
-def metrics_from_reductions(
-    layer_min, f_max, f_min, unloaded, unloaded_any, acc_max, acc_sq, n, static_loads, dt
-) -> dict[str, float]:
-    """SPEC 7 metrics of one realisation from its running reductions over ``n`` recorded
-    steps: minimum deflection per layer (m), per-wheel max/min force (N) and unloaded
-    step count, the count of steps with any wheel unloaded, max |car-body acceleration|
-    and the sum of its squares."""
-    if n == 0:
+def metrics_from_reductions(r: Reductions, static_loads, dt) -> dict[str, float]:
+    """SPEC 7 metrics of one realisation from its running reductions ``r``, with the
+    static wheel loads (N) and the time step (s)."""
+    if r.n == 0:
         raise ValueError("no step fell in the measurement window")
-    out = {name: float(-v) for name, v in zip(LAYER_METRICS, layer_min)}
-    n_wheels = len(f_max)
+    out = {name: float(-v) for name, v in zip(LAYER_METRICS, r.layer_min)}
+    n_wheels = len(r.f_max)
     if n_wheels:
-        out["contact_force_max"] = float(np.max(f_max))
-        out["contact_force_min"] = float(np.min(f_min))
+        out["contact_force_max"] = float(np.max(r.f_max))
+        out["contact_force_min"] = float(np.min(r.f_min))
         for j in range(n_wheels):
-            out[f"contact_force_max_{j + 1}"] = float(f_max[j])
-            out[f"contact_force_min_{j + 1}"] = float(f_min[j])
-            out[f"unloaded_steps_{j + 1}"] = int(unloaded[j])
-        out["unloaded_steps"] = int(np.sum(unloaded))
-        out["unloaded_time"] = float(np.sum(unloaded) * dt)
-        out["unloaded_time_any"] = float(unloaded_any * dt)
-        rate = (np.asarray(static_loads) - np.asarray(f_min)) / np.asarray(static_loads)
+            out[f"contact_force_max_{j + 1}"] = float(r.f_max[j])
+            out[f"contact_force_min_{j + 1}"] = float(r.f_min[j])
+            out[f"unloaded_steps_{j + 1}"] = int(r.unloaded[j])
+        out["unloaded_steps"] = int(np.sum(r.unloaded))
+        out["unloaded_time"] = float(np.sum(r.unloaded) * dt)
+        out["unloaded_time_any"] = float(r.unloaded_any * dt)
+        rate = (np.asarray(static_loads) - np.asarray(r.f_min)) / np.asarray(static_loads)
         out["unloading_rate"] = float(rate.max())
-        out["carbody_acc_max"] = float(acc_max)
-        out["carbody_acc_rms"] = float(np.sqrt(acc_sq / n))
+        per_car = {
+            "carbody_acc_max": np.asarray(r.acc_max),
+            "carbody_acc_rms": np.sqrt(np.asarray(r.acc_sq) / r.n),
+            "sperling_wz": sperling_wz(r.acc_series, dt),
+        }
+        for name in CAR_METRICS[:2]:
+            out[name] = float(np.max(per_car[name]))
+        out.update({name: float(v) for name, v in zip(LOAD_METRICS, r.loads)})
+        out["sperling_wz"] = float(np.max(per_car["sperling_wz"]))
+        if len(r.acc_max) > 1:
+            for name in CAR_METRICS:
+                for k, v in enumerate(per_car[name]):
+                    out[f"{name}_car{k + 1}"] = float(v)
+    else:
+        out.update({name: float(v) for name, v in zip(LOAD_METRICS, r.loads)})
     return out
 
 
-def metric_names(n_wheels: int) -> list[str]:
-    """The metric names of a realisation with ``n_wheels`` wheels, in their stored order
-    (those :func:`metrics_from_reductions` returns)."""
-    ones = np.ones(n_wheels)
-    return list(
-        metrics_from_reductions(np.zeros(3), ones, ones, np.zeros(n_wheels, int), 0, 0.0, 0.0,
-                                1, ones, 1.0)
-    )  # fmt: skip
+def metric_names(n_wheels: int, n_cars: int = 1) -> list[str]:
+    """The metric names of a realisation with ``n_wheels`` wheels on ``n_cars`` cars (no
+    car: moving loads), in their stored order (those :func:`metrics_from_reductions`
+    returns)."""
+    ones, cars = np.ones(n_wheels), np.ones(n_cars if n_wheels else 0)
+    r = Reductions(np.zeros(3), ones, ones, np.zeros(n_wheels, int), 0, cars, cars,
+                   np.zeros(len(LOAD_METRICS)), np.ones((64, len(cars))), 1)  # fmt: skip
+    return list(metrics_from_reductions(r, ones, 1.0))

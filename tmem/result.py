@@ -26,8 +26,8 @@ class Result:
     see :mod:`tmem.metrics`).
 
     ``carbody_bounce`` (m, upward) and ``carbody_pitch`` (rad, front end up) from static
-    equilibrium and ``carbody_acceleration`` (m/s^2, upward) are ``[n_t]`` (``[0]`` for
-    moving loads). ``frame_t`` (s, ``[n_f]``) and ``frames`` (m, upward,
+    equilibrium and ``carbody_acceleration`` (m/s^2, upward) are ``[n_t, n_cars]`` (rear
+    car first; ``[0]`` for moving loads). ``frame_t`` (s, ``[n_f]``) and ``frames`` (m, upward,
     ``[n_f, len(LAYERS), n_nodes]``): the deflection of rail, slab and base at ``nodes``
     (m, moving frame) on the frame steps (:meth:`~tmem.solve.plan.Plan.frame_steps`).
     """

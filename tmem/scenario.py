@@ -41,7 +41,7 @@ from tmem.model.beam import Section
 from tmem.model.contact import TREADS, HertzContact, LinearContact
 from tmem.model.dispersion import critical_speed
 from tmem.model.track import Support, Track, TrackParams, build_mesh, graded_mesh
-from tmem.model.vehicle import HalfCarParams, MovingLoads, half_car
+from tmem.model.vehicle import HalfCarParams, MovingLoads, train
 from tmem.solve.plan import Plan
 
 Engine = Literal["batched", "reference"]
@@ -59,6 +59,8 @@ IrregularityType = Literal[
 ]
 #: Shortest free rail beyond the outermost wheel at either end of the domain (m).
 MIN_MARGIN = 1.0
+#: Cars in a train (the contact Newton's cost grows with the cube of the wheels).
+MAX_CARS = 16
 #: Most pad phases a plan may hold: each keeps a factorisation (about 3 MB at the default
 #: mesh), so this bounds memory (57 phases at the defaults).
 MAX_PHASES = 1000
@@ -399,6 +401,8 @@ def track_params(cfg) -> TrackParams:
         subgrade=support("track.subgrade", "per metre"),
         discrete_pads=pads == "discrete",
         fixed_ends=boundary == "fixed",
+        mortar_width=positive(cfg, "track.mortar.width", "m"),
+        subgrade_width=positive(cfg, "track.subgrade.width", "m"),
     )
 
 
@@ -422,13 +426,26 @@ def vehicle(cfg):
         values[n] = positive(cfg, f"vehicle.{n}", "N s/m", allow_zero=True)
     if values["lb"] <= values["lw"]:
         raise ConfigError("vehicle.lb", values["lb"], f"must exceed vehicle.lw = {values['lw']} m")
+    cars = count(cfg, "vehicle.cars", 1)
+    if cars > MAX_CARS:
+        raise ConfigError("vehicle.cars", cars, f"must be in 1..{MAX_CARS}")
+    car_length = positive(cfg, "vehicle.car_length", "m")
+    span = 2.0 * (values["lb"] + values["lw"])
+    if cars > 1 and car_length <= span:
+        raise ConfigError(
+            "vehicle.car_length",
+            car_length,
+            f"must exceed the car's wheel span 2 (lb + lw) = {span:g} m",
+        )
+    coupler = [positive(cfg, f"vehicle.coupler_{n}", u, allow_zero=True)
+               for n, u in (("k", "N/m"), ("c", "N s/m"))]  # fmt: skip
     law = choice(cfg, "vehicle.contact.law", get_args(ContactLaw))
     if law == "hertz":
         tread = choice(cfg, "vehicle.contact.tread", tuple(TREADS))
         contact = HertzContact.from_wheel(positive(cfg, "vehicle.contact.radius", "m"), tread)
     else:
         contact = LinearContact(positive(cfg, "vehicle.contact.kc", "N/m"))
-    return half_car(HalfCarParams(**values)), contact
+    return train(HalfCarParams(**values), cars, car_length, *coupler), contact
 
 
 def build(cfg) -> tuple[Model, Plan]:
@@ -451,9 +468,16 @@ def build(cfg) -> tuple[Model, Plan]:
         )
     body, contact = vehicle(cfg)
     positions = body.wheel_positions if contact is not None else body.positions
-    length = positive(cfg, "track.mesh.length", "m")
     span = float(positions.max() - positions.min())
-    needed = 2.0 * (max(abs(positions.min()), abs(positions.max())) + MIN_MARGIN)
+    reach = max(abs(positions.min()), abs(positions.max()))
+    margin = positive(cfg, "track.mesh.margin", "m")
+    if margin < MIN_MARGIN:
+        raise ConfigError("track.mesh.margin", margin, f"must be >= {MIN_MARGIN:g} m")
+    if _get(cfg, "track.mesh.length") is None:
+        length = 2.0 * (reach + margin)
+    else:
+        length = positive(cfg, "track.mesh.length", "m")
+    needed = 2.0 * (reach + MIN_MARGIN)
     if length < needed:
         raise ConfigError(
             "track.mesh.length",

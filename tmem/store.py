@@ -46,7 +46,16 @@ LATER_KEYS = {
     "sensitivity": None,
     "rare_event": None,
     "irregularity.amplitudes": "fixed",
+    "track.mortar.width": 1.275,
+    "track.subgrade.width": 1.625,
+    "track.mesh.margin": 20.0625,
+    "vehicle.cars": 1,
+    "vehicle.car_length": 24.175,
+    "vehicle.coupler_k": 0.0,
+    "vehicle.coupler_c": 0.0,
 }
+#: Later keys of one kind of a config group only (``head: (key, value)``).
+LATER_KEYS_OF = {"vehicle": ("type", "half_car")}
 #: What a recording draws around the records, written once per run under ``records/``.
 SCENE_FILES = ("scene.yaml", "pads.parquet", "spectrum.parquet")
 #: Columns of a row that are not metrics (besides the grid point's keys).
@@ -204,8 +213,11 @@ class Store:
             values = np.asarray(getattr(result, name))
             for j in range(values.shape[1] if values.ndim == 2 else 0):
                 columns[f"{name}_{j + 1}"] = values[:, j]
-        columns.update({name: getattr(result, name) for name in CARBODY
-                        if len(getattr(result, name))})  # fmt: skip
+        for name in CARBODY:  # one car: no suffix (as before trains)
+            values = np.asarray(getattr(result, name)).reshape(len(result.t), -1)
+            n_cars = values.shape[1]
+            columns.update({name if n_cars == 1 else f"{name}_{k + 1}": values[:, k]
+                            for k in range(n_cars)})  # fmt: skip
         frame = pd.DataFrame(columns)
         atomic_write(self.record_path(realisation), lambda p: frame.to_parquet(p, index=False))
 
@@ -337,12 +349,21 @@ def with_later_keys(config: dict) -> dict:
     run had, where it lacks them."""
     out = dict(config)
     for key, value in LATER_KEYS.items():
-        head, _, rest = key.partition(".")
-        if not rest:
-            out.setdefault(head, value)
-        elif isinstance(out.get(head), dict):
-            out[head] = {rest: value, **out[head]}
+        out = _with_key(out, key, value)
     return out
+
+
+def _with_key(config: dict, key: str, value) -> dict:
+    """``config`` with the dotted ``key`` set to ``value`` where it is missing and its
+    parent exists (and is of the kind :data:`LATER_KEYS_OF` names)."""
+    head, _, rest = key.partition(".")
+    if not rest:
+        return {head: value, **config}
+    inner = config.get(head)
+    kind = LATER_KEYS_OF.get(head)
+    if not isinstance(inner, dict) or (kind and inner.get(kind[0]) != kind[1]):
+        return config
+    return {**config, head: _with_key(inner, rest, value)}
 
 
 def without(config: dict, keys) -> dict:

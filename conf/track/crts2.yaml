@@ -13,9 +13,11 @@ pad:                      # rail pad + fastening, per pad
 mortar:                   # CA mortar, per metre of track
   k: 900.0e6              # N/m per m
   c: 80.0e3               # N s/m per m
+  width: 1.275            # m, half slab width carrying it (mortar_stress_max)
 subgrade:                 # per metre of track
   k: 65.0e6               # N/m per m
   c: 90.0e3               # N s/m per m
+  width: 1.625            # m, half base bottom width carrying it (subgrade_stress_max)
 
 rail:                     # CHN60
   rho: 7850.0
@@ -44,7 +46,8 @@ base:                     # half of the 2.95 / 3.25 m trapezoid, 0.30 m high
 mesh:                     # defaults from experiments/convergence
   grading: graded         # graded (fine only near the wheels) | uniform
   element_length: 0.0625  # m (pad spacing / 10); graded: within fine_zone of a wheel
-  length: 60.0            # m, domain centred on the car body
+  length: null            # m, domain centred on the train; null: the wheels' span + 2 margin
+  margin: 20.0625         # m, beyond the outermost wheels when length is null (60 m for a car)
   fine_zone: 2.0          # m, graded: element_length up to this distance from a wheel
   growth: 1.2             # graded: ratio of neighbouring elements beyond it, in (1, 2]
   coarse_length: 0.625    # m, graded: longest element, <= track.pad.spacing

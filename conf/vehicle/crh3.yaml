@@ -14,6 +14,10 @@ ks: 0.40e6     # secondary suspension stiffness per bogie (N/m)
 cs: 60.0e3     # secondary damping (N s/m)
 lw: 1.25       # half wheelbase (m)
 lb: 8.6875     # half bogie-centre distance (m)
+cars: 1              # cars in the train (SPEC 3.1), one behind the other
+car_length: 24.175   # m, car centre to car centre (CRH3 intermediate car)
+coupler_k: 0.0       # N/m, spring between adjacent car bodies' ends
+coupler_c: 0.0       # N s/m, damper likewise
 contact:
   law: hertz        # hertz | linear
   tread: conical    # conical | worn (Hertz constant G, SPEC 4)

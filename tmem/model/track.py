@@ -42,6 +42,8 @@ class TrackParams:
     subgrade: Support
     discrete_pads: bool = True
     fixed_ends: bool = True
+    mortar_width: float = 1.275
+    subgrade_width: float = 1.625
 
     @property
     def sections(self) -> tuple[Section, Section, Section]:
@@ -58,6 +60,21 @@ class TrackParams:
         out.append((1, 2, self.mortar))
         out.append((2, None, self.subgrade))
         return out
+
+
+@dataclass(frozen=True)
+class LoadProbes:
+    """Point loads read from the state: probe ``i``'s load is
+    ``sum_k disp[i, k] Z[dofs[i, k]] + vel[i, k] V[dofs[i, k]]`` (``Z`` free DOFs, ``V``
+    their velocity; unused slots have zero coefficients on DOF 0)."""
+
+    dofs: np.ndarray
+    disp: np.ndarray
+    vel: np.ndarray
+
+    def loads(self, Z: np.ndarray, V: np.ndarray) -> np.ndarray:
+        """The probes' loads (N or Pa) for state ``Z`` and velocity ``V``."""
+        return np.sum(self.disp * Z[self.dofs] + self.vel * V[self.dofs], axis=1)
 
 
 def build_mesh(anchors, length: float, element_length: float) -> np.ndarray:
@@ -265,6 +282,39 @@ class Track:
         """Pad contributions ``(C_pad, K_pad)`` at time ``t`` as sparse matrices."""
         e, c, k = self.pad_blocks(t)
         return self._scatter(e, c), self._scatter(e, k)
+
+    def load_probes(self, t: float) -> list[LoadProbes]:
+        """Where the designer's loads are read at time ``t`` (SPEC 7), one
+        :class:`LoadProbes` per group of :data:`tmem.metrics.LOAD_METRICS`: every pad at
+        its position (N; smeared pads: the law times ``Ls`` at every element's midpoint),
+        the mortar and the subgrade at every element's midpoint, as line loads divided by
+        ``mortar_width`` and ``subgrade_width`` (Pa)."""
+        p = self.params
+        mid = np.arange(self.n_elements)
+        half = np.full(self.n_elements, 0.5)
+        pads = (mid, half, p.pad, 1.0)
+        if p.discrete_pads:
+            r = self.pad_positions(t)
+            e = np.clip(np.searchsorted(self.nodes, r, side="right") - 1, 0, self.n_elements - 1)
+            pads = (e, (r - self.nodes[e]) / self.lengths[e], p.pad, 1.0)
+        groups = [(0, 1, *pads), (1, 2, mid, half, p.mortar, p.mortar_width),
+                  (2, None, mid, half, p.subgrade, p.subgrade_width)]  # fmt: skip
+        return [self._probes(*g) for g in groups]
+
+    def _probes(self, upper, lower, elements, xi, support: Support, width: float) -> LoadProbes:
+        """Compressive load ``-(k D + c DD/Dt) / width`` of ``support`` between layers
+        ``upper`` and ``lower`` at local ``xi`` of ``elements`` (``D/Dt = d/dt - V d/dr``)."""
+        le = self.lengths[elements]
+        d, dd = self._relative(upper, lower, xi, le)
+        layers = [upper] if lower is None else [upper, lower]
+        local = np.concatenate([_layer_slice(i) for i in layers])
+        local = np.pad(local, (0, 8 - len(local)), constant_values=local[0])
+        keep = np.arange(8) < 4 * len(layers)
+        dofs = self._free_index[DOFS_PER_NODE * elements[:, None] + local[None, :]]
+        on = keep[None, :] & (dofs >= 0)
+        disp = np.where(on, -(support.k * d - support.c * self.speed * dd)[:, local], 0.0) / width
+        vel = np.where(on, -support.c * d[:, local], 0.0) / width
+        return LoadProbes(np.where(on, dofs, 0), disp, vel)
 
     @property
     def M(self) -> sp.csr_matrix:

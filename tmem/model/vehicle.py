@@ -5,6 +5,10 @@ rear and front bogie bounce and pitch, four wheelset bounces. Displacements upwa
 positive, pitch positive = front end up, so a point at offset ``s`` (m, forward positive)
 from a body's centre moves ``y + s th``. Wheels 1, 2 under the rear bogie, 3, 4 under the
 front one, at ``r = -lb-lw, -lb+lw, lb-lw, lb+lw``.
+
+A train (SPEC 3.1) is ``n`` such cars one behind the other, car ``k`` (1 = rear) holding
+DOFs ``10 (k-1) .. 10 k - 1`` and wheels ``4 (k-1) + 1 .. 4 k`` (rear to front), the
+train centred on ``r = 0``.
 """
 
 from __future__ import annotations
@@ -35,8 +39,8 @@ class Vehicle:
     """Linear vehicle: ``M Z'' + C Z' + K Z = f_gravity + sum_j F_j e_wheel_j``.
 
     ``wheel_positions`` (m, moving frame) and ``wheel_dofs`` (indices into ``Z``) list
-    the wheels in contact order; ``carbody_dof`` and ``carbody_pitch_dof`` index the car
-    body's bounce and pitch.
+    the wheels in contact order; ``carbody_dofs`` and ``carbody_pitch_dofs`` index each
+    car body's bounce and pitch, rear car first.
     """
 
     M: np.ndarray
@@ -45,8 +49,8 @@ class Vehicle:
     gravity: np.ndarray
     wheel_positions: np.ndarray
     wheel_dofs: np.ndarray
-    carbody_dof: int = 0
-    carbody_pitch_dof: int = 1
+    carbody_dofs: np.ndarray = field(default_factory=lambda: np.array([0]))
+    carbody_pitch_dofs: np.ndarray = field(default_factory=lambda: np.array([1]))
 
     @property
     def n_dof(self) -> int:
@@ -55,6 +59,10 @@ class Vehicle:
     @property
     def n_wheels(self) -> int:
         return len(self.wheel_positions)
+
+    @property
+    def n_cars(self) -> int:
+        return len(self.carbody_dofs)
 
 
 def assemble(
@@ -92,27 +100,44 @@ class HalfCarParams:
     lb: float
 
 
-def half_car(p: HalfCarParams) -> Vehicle:
-    """The 10-DOF half car of SPEC 3 from its suspension elements."""
-    n = 10
+def train(
+    p: HalfCarParams, cars: int, car_length: float, coupler_k: float = 0.0,
+    coupler_c: float = 0.0,
+) -> Vehicle:  # fmt: skip
+    """``cars`` half cars (SPEC 3.1), centres ``car_length`` (m) apart and the train
+    centred on ``r = 0``; a coupler spring ``coupler_k`` (N/m) and damper ``coupler_c``
+    (N s/m) joins the ends (``+- car_length / 2``) of adjacent car bodies."""
+    n = 10 * cars
     e = np.eye(n)
 
-    def point(body: int, s: float) -> np.ndarray:
-        """Vertical displacement of a point at offset ``s`` on body 0/1/2 (car, rear, front)."""
-        return e[2 * body] + s * e[2 * body + 1]
+    def point(car: int, body: int, s: float) -> np.ndarray:
+        """Vertical displacement of a point at offset ``s`` on body 0/1/2 (car body, rear
+        bogie, front bogie) of car ``car`` (0 = rear)."""
+        return e[10 * car + 2 * body] + s * e[10 * car + 2 * body + 1]
 
-    elements = [
-        SuspensionElement(p.ks, p.cs, point(0, -p.lb), point(1, 0.0)),
-        SuspensionElement(p.ks, p.cs, point(0, +p.lb), point(2, 0.0)),
-    ]
-    for bogie, wheels in ((1, (6, 7)), (2, (8, 9))):
-        for s, w in zip((-p.lw, +p.lw), wheels):
-            elements.append(SuspensionElement(p.kp, p.cp, point(bogie, s), e[w]))
-    masses = np.array([p.mv, p.Jv, p.mb, p.Jb, p.mb, p.Jb, p.mw, p.mw, p.mw, p.mw])
-    translational = np.array([1, 0, 1, 0, 1, 0, 1, 1, 1, 1], dtype=float)
+    elements = []
+    for car in range(cars):
+        elements += [
+            SuspensionElement(p.ks, p.cs, point(car, 0, -p.lb), point(car, 1, 0.0)),
+            SuspensionElement(p.ks, p.cs, point(car, 0, +p.lb), point(car, 2, 0.0)),
+        ]
+        for bogie, wheels in ((1, (6, 7)), (2, (8, 9))):
+            for s, w in zip((-p.lw, +p.lw), wheels):
+                wheelset = e[10 * car + w]
+                elements.append(SuspensionElement(p.kp, p.cp, point(car, bogie, s), wheelset))
+    for car in range(cars - 1):
+        front, rear = point(car, 0, car_length / 2), point(car + 1, 0, -car_length / 2)
+        elements.append(SuspensionElement(coupler_k, coupler_c, front, rear))
+    one = np.array([p.mv, p.Jv, p.mb, p.Jb, p.mb, p.Jb, p.mw, p.mw, p.mw, p.mw])
+    masses = np.tile(one, cars)
+    translational = np.tile(np.array([1, 0, 1, 0, 1, 0, 1, 1, 1, 1], dtype=float), cars)
     M, C, K, gravity = assemble(masses, elements, translational)
-    positions = np.array([-p.lb - p.lw, -p.lb + p.lw, p.lb - p.lw, p.lb + p.lw])
-    return Vehicle(M, C, K, gravity, positions, np.arange(6, 10))
+    wheels = np.array([-p.lb - p.lw, -p.lb + p.lw, p.lb - p.lw, p.lb + p.lw])
+    centres = (np.arange(cars) - (cars - 1) / 2.0) * car_length
+    positions = (centres[:, None] + wheels[None, :]).ravel()
+    base = 10 * np.arange(cars)
+    wheel_dofs = (base[:, None] + np.arange(6, 10)[None, :]).ravel()
+    return Vehicle(M, C, K, gravity, positions, wheel_dofs, base, base + 1)
 
 
 @dataclass(frozen=True)

@@ -36,7 +36,7 @@ from taichi.lang.matrix import VectorType
 
 from tmem.errors import ConvergenceError
 from tmem.irregularity.synthesis import catmull_rom
-from tmem.metrics import metrics_from_reductions
+from tmem.metrics import LOAD_METRICS, Reductions, metrics_from_reductions
 from tmem.model import Model
 from tmem.model.track import DOFS_PER_NODE, LAYERS
 from tmem.result import CARBODY, SERIES, Result
@@ -57,12 +57,15 @@ FORCE, RAIL, WHEEL, IRREGULARITY = (SERIES.index(name) for name in SERIES)
 #: The fields that hold a model's matrices (BatchedEngine.load refills them) ...
 MATRICES = ("lu_diagonals", "m_diagonals", "c_diagonals", "g_track", "z0_track", "layer", "rail",
             "y_track", "compliance", "y_veh", "a_veh_inv", "m_veh", "c_veh", "k_veh", "g_veh",
-            "z0_veh", "delta0", "wheel", "r_wheel", "f0")  # fmt: skip
+            "z0_veh", "delta0", "wheel", "r_wheel", "f0", "pad_dofs", "pad_disp", "pad_vel",
+            "pad_valid", "support_dofs", "support_disp", "support_vel",
+            "support_group")  # fmt: skip
 #: ... and of those, the integer ones (indices), those kept in float64 (the static wheel
 #: forces, where the contact Newton starts) and the band matrices, a vector per row.
-INDICES = ("layer", "rail", "wheel")
+INDICES = ("layer", "rail", "wheel", "pad_dofs", "pad_valid", "support_dofs", "support_group")
 WIDE = ("f0",)
-ROWS = ("lu_diagonals", "m_diagonals", "c_diagonals")
+ROWS = ("lu_diagonals", "m_diagonals", "c_diagonals", "pad_dofs", "pad_disp", "pad_vel",
+        "support_dofs", "support_disp", "support_vel")  # fmt: skip
 #: How the band matrices' rows are compiled (``BatchedEngine(diagonals=...)``): every row
 #: with the diagonals any row uses, or each DOF type of a node with its own.
 ROW_PERIOD = {"shared": 1, "per_dof_type": DOFS_PER_NODE}
@@ -195,6 +198,7 @@ class BatchedEngine:
         for i in range(len(LAYERS)):
             layer[track.layer_dofs(i)] = i
         host["layer"], host["rail"] = layer, model.rail_dofs
+        host.update(self._probes(track))
         # The forward pass updates a group of rows before it reads them: the groups that
         # the products reach beyond the row's own (see track_solve).
         reach = max(0, *(o for t in m_offsets + c_offsets for o in t))
@@ -207,10 +211,34 @@ class BatchedEngine:
             host.update(g_veh=bf0[n:], delta0=model.compression(Z0, np.zeros(nw)), m_veh=v.M,
                         c_veh=v.C, k_veh=v.K, z0_veh=Z0[n:], wheel=v.wheel_dofs,
                         r_wheel=model.wheel_positions, f0=F0)  # fmt: skip
-            statics.update(body=v.carbody_dof, carbody_dofs=(v.carbody_dof, v.carbody_pitch_dof),
+            statics.update(bodies=tuple(int(i) for i in v.carbody_dofs),
+                           pitches=tuple(int(i) for i in v.carbody_pitch_dofs),
                            hertz_G=float(getattr(c, "G", 0.0)),
                            linear_kc=float(getattr(c, "kc", 0.0)))  # fmt: skip
         return {"matrices": host, "Z0": Z0, "F0": F0, "statics": statics}
+
+    def _probes(self, track) -> dict:
+        """The arrays of the designer's load probes (:meth:`Track.load_probes`): the pads
+        per phase (``pad_valid`` 0 pads out the phases with fewer pads), the mortar's and
+        the subgrade's (phase-independent) with the index of their group."""
+        plan = self.plan
+        phases = [track.load_probes(plan.time(q)) for q in range(plan.n_phases)]
+        most = max(len(g[0].dofs) for g in phases)
+        out = {name: np.zeros((plan.n_phases, most, 8))
+               for name in ("pad_dofs", "pad_disp", "pad_vel")}  # fmt: skip
+        out["pad_valid"] = np.zeros((plan.n_phases, most))
+        for q, (pads, *_) in enumerate(phases):
+            n = len(pads.dofs)
+            out["pad_dofs"][q, :n], out["pad_disp"][q, :n], out["pad_vel"][q, :n] = (
+                pads.dofs, pads.disp, pads.vel)  # fmt: skip
+            out["pad_valid"][q, :n] = 1
+        supports = phases[0][1:]
+        out["support_dofs"] = np.concatenate([g.dofs for g in supports])
+        out["support_disp"] = np.concatenate([g.disp for g in supports])
+        out["support_vel"] = np.concatenate([g.vel for g in supports])
+        groups = [np.full(len(g.dofs), k + 1) for k, g in enumerate(supports)]
+        out["support_group"] = np.concatenate(groups)
+        return out
 
     def load(self, model: Model) -> None:
         """Integrate ``model`` from now on: another model of the same shape (mesh,
@@ -276,6 +304,7 @@ class BatchedEngine:
         # contact forces; all three zero on BW DOFs beyond each end. u itself only after
         # the last step (_finish): during the run it is computed where it is needed.
         self.u = new(vec, (nb, n))
+        self.v_track = new(vec, (nb, n))  # velocity, on recorded steps (the loads)
         for name in ("p_pred", "s_pred", "z_star"):
             setattr(self, name, new(vec, (nb, n), pad=BW))
         # The same for the vehicle, with its velocity (for the car-body acceleration).
@@ -306,16 +335,19 @@ class BatchedEngine:
         self.force_min = new(vec, (nb, nw))
         self.unloaded = new(vec, (nb, nw))
         self.unloaded_any = new(vec, nb)
-        self.acc_max = new(vec, nb)
-        self.acc_sq = new(vec, nb)
+        n_cars = len(self._statics.get("bodies", ())) or 1
+        self.acc_max = new(vec, (nb, n_cars))
+        self.acc_sq = new(vec, (nb, n_cars))
+        self.loads_max = new(vec, (nb, len(LOAD_METRICS)))
         self.failed = new(ti.i32, nb)
         # Time series of the recorded realisations: [slot, step, channel, wheel].
         self.n_rec_steps = len(self.plan.recorded_steps)
+        self.acc_series = new(vec, (nb, self.n_rec_steps, n_cars))  # for Sperling's index
         n_rec = max(len(self.record), 1)
         self.rec_block = new(ti.i32, n_rec)
         self.rec_lane = new(ti.i32, n_rec)
         self.series = new(real, (n_rec, self.n_rec_steps, len(SERIES), self.n_points))
-        self.carbody = new(real, (n_rec, self.n_rec_steps, len(CARBODY)))
+        self.carbody = new(real, (n_rec, self.n_rec_steps, len(CARBODY), n_cars))
         # Layer profiles: the track state Z of the recorded realisations on frame steps.
         self.frames = new(real, (n_rec, max(len(self.frame_steps), 1), n))
         if self.profile_grid is not None:
@@ -478,30 +510,32 @@ class BatchedEngine:
         """One condensed Newton step on the wheel forces ``F`` (N) of one lane:
         ``delta = ds - G_q F``, ``R = F - F_hertz(delta)``, ``(I + K_t G_q) dF = R``
         (Gaussian elimination; the matrix is close to the identity scaled by contact
-        stiffness times compliance, no pivoting needed). Returns ``(dF, change)``."""
+        stiffness times compliance, no pivoting needed). Returns ``(dF, change)``. The
+        loops are not unrolled: a train's wheels would make ``nw^3`` statements of it,
+        and the compile time grows faster than the code."""
         nw = ti.static(self.nw)
         delta = ds
-        for j in ti.static(range(nw)):
-            for m in ti.static(range(nw)):
+        for j in range(nw):
+            for m in range(nw):
                 delta[j] -= self.compliance[q, j, m] * F[m]
         R = ti.Vector.zero(ti.f64, nw)
         J = ti.Matrix.identity(ti.f64, nw)
-        for j in ti.static(range(nw)):
+        for j in range(nw):
             fh, kt = self.hertz(delta[j])
             R[j] = F[j] - fh
-            for m in ti.static(range(nw)):
+            for m in range(nw):
                 J[j, m] += kt * self.compliance[q, j, m]
-        for c in ti.static(range(nw)):
-            for r in ti.static(range(c + 1, nw)):
+        for c in range(nw):
+            for r in range(c + 1, nw):
                 f = J[r, c] / J[c, c]
-                for m in ti.static(range(c, nw)):
+                for m in range(c, nw):
                     J[r, m] -= f * J[c, m]
                 R[r] -= f * R[c]
         dF = ti.Vector.zero(ti.f64, nw)
-        for cc in ti.static(range(nw)):
-            c = ti.static(nw - 1 - cc)
+        for cc in range(nw):
+            c = nw - 1 - cc
             acc = R[c]
-            for m in ti.static(range(c + 1, nw)):
+            for m in range(c + 1, nw):
                 acc -= J[c, m] * dF[m]
             dF[c] = acc / J[c, c]
         return dF, newton_change_ti(dF, F - dF)
@@ -585,7 +619,35 @@ class BatchedEngine:
             lay = self.layer[i]
             if lay >= 0:
                 self.layer_min[b, lay] = ti.min(self.layer_min[b, lay], zn + self.z0_track[i])
+            self.u[b, i] = zn
+            self.v_track[b, i] = a1 * zn - s_old
         return zn
+
+    @ti.func
+    def probe_load(self, b, dofs, disp, vel):
+        """One probe's load (N or Pa) from block ``b``'s state ``u``, ``v_track`` of a
+        recorded step (see :class:`~tmem.model.track.LoadProbes`)."""
+        load = ti.Vector.zero(self.real, ti.static(self.lanes))
+        for k in ti.static(range(8)):
+            i = dofs[k]
+            load += disp[k] * (self.u[b, i] + self.z0_track[i]) + vel[k] * self.v_track[b, i]
+        return load
+
+    @ti.func
+    def reduce_loads(self, b, q):
+        """The designer's loads of a recorded step to phase ``q`` for block ``b``, after
+        its track update: the largest compressive load of the pads, the mortar and the
+        subgrade (``LOAD_METRICS``)."""
+        for p in range(self.pad_valid.shape[1]):
+            if self.pad_valid[q, p] != 0:
+                load = self.probe_load(b, self.pad_dofs[q, p], self.pad_disp[q, p],
+                                       self.pad_vel[q, p])  # fmt: skip
+                self.loads_max[b, 0] = ti.max(self.loads_max[b, 0], load)
+        for p in range(self.support_group.shape[0]):
+            g = self.support_group[p]
+            load = self.probe_load(b, self.support_dofs[p], self.support_disp[p],
+                                   self.support_vel[p])  # fmt: skip
+            self.loads_max[b, g] = ti.max(self.loads_max[b, g], load)
 
     @ti.func
     def newmark_vehicle(self, b):
@@ -604,19 +666,20 @@ class BatchedEngine:
             self.u_veh[b, k] = zn
 
     @ti.func
-    def carbody_acceleration(self, b):
-        """Car-body acceleration (m/s^2) of block ``b`` from its equation of motion."""
-        body = ti.static(self.body)
+    def carbody_acceleration(self, b, body: ti.template()):
+        """Acceleration (m/s^2) of the car body of DOF ``body`` in block ``b`` from its
+        equation of motion."""
         acc = ti.Vector.zero(self.real, ti.static(self.lanes)) + self.g_veh[body]
         for m in range(self.nu):
             acc -= self.c_veh[body, m] * self.v_veh[b, m] + self.k_veh[body, m] * self.u_veh[b, m]
         return acc / self.m_veh[body, body]
 
     @ti.func
-    def reduce_wheels(self, b):
-        """SPEC 7 reductions of a recorded step for block ``b``: force extremes, unloaded
-        steps per wheel and with any wheel off, car-body acceleration from its equation
-        of motion (see :mod:`tmem.metrics`)."""
+    def reduce_wheels(self, b, rec_i):
+        """SPEC 7 reductions of recorded step ``rec_i`` for block ``b``: force extremes,
+        unloaded steps per wheel and with any wheel off, each car body's acceleration
+        from its equation of motion (see :mod:`tmem.metrics`), kept for Sperling's
+        index."""
         L = ti.static(self.lanes)
         off_any = ti.Vector.zero(self.real, L)
         for j in ti.static(range(self.nw)):
@@ -627,9 +690,11 @@ class BatchedEngine:
             self.unloaded[b, j] += off
             off_any = ti.max(off_any, off)
         self.unloaded_any[b] += off_any
-        acc = self.carbody_acceleration(b)
-        self.acc_max[b] = ti.max(self.acc_max[b], ti.abs(acc))
-        self.acc_sq[b] += acc * acc
+        for car, body in ti.static(enumerate(self.bodies)):
+            acc = self.carbody_acceleration(b, body)
+            self.acc_max[b, car] = ti.max(self.acc_max[b, car], ti.abs(acc))
+            self.acc_sq[b, car] += acc * acc
+            self.acc_series[b, rec_i, car] = acc
 
     @ti.func
     def record_series(self, b, q, rec_i, n_slots, frame_i):
@@ -644,10 +709,11 @@ class BatchedEngine:
                     for i in range(ti.static(self.n)):
                         self.frames[s, frame_i, i] = self.deviation(b, q, i)[l] + self.z0_track[i]
                 if ti.static(self.nw > 0):
-                    acc = self.carbody_acceleration(b)
-                    for k, dof in ti.static(enumerate(self.carbody_dofs)):
-                        self.carbody[s, rec_i, k] = self.u_veh[b, dof][l]
-                    self.carbody[s, rec_i, BODY_ACC] = acc[l]
+                    for car in ti.static(range(len(self.bodies))):
+                        body, pitch = ti.static(self.bodies[car], self.pitches[car])
+                        self.carbody[s, rec_i, 0, car] = self.u_veh[b, body][l]
+                        self.carbody[s, rec_i, 1, car] = self.u_veh[b, pitch][l]
+                        self.carbody[s, rec_i, BODY_ACC, car] = self.acc_series[b, rec_i, car][l]
                 for j in range(self.n_points):
                     r = self.rail[j]
                     self.series[s, rec_i, RAIL, j] = self.deviation(b, q, r)[l] + self.z0_track[r]
@@ -669,6 +735,8 @@ class BatchedEngine:
         rec_i = self.step_record[n - 1]
         rec = rec_i >= 0
         self.track_solve(b, q, n - 1)
+        if n > 1 and self.step_record[n - 2] >= 0:  # step n - 1's track is updated now
+            self.reduce_loads(b, self.step_phase[n - 2])
         if ti.static(nw > 0):
             self.vehicle_solve(b)
             for l in range(L):
@@ -677,7 +745,7 @@ class BatchedEngine:
         if ti.static(nw > 0):
             self.newmark_vehicle(b)
             if rec:
-                self.reduce_wheels(b)
+                self.reduce_wheels(b, rec_i)
         if rec:
             self.record_series(b, q, rec_i, n_slots, self.step_frame[n - 1])
 
@@ -706,6 +774,8 @@ class BatchedEngine:
         for b in range(n_blocks):
             for i in range(self.n):  # in order: the rows share the layers' minima
                 self.u[b, i] = self.update_track(b, q, rec, i)
+            if rec:
+                self.reduce_loads(b, q)
 
     # -- driver -------------------------------------------------------------------------
     @ti.kernel
@@ -737,11 +807,13 @@ class BatchedEngine:
                 self.force_r[r, j] = self.f0[j]
         for b, k in ti.ndrange(nb, ti.static(len(LAYERS))):
             self.layer_min[b, k] = ti.Vector.zero(self.real, L) + ti.math.inf
+        for b, k in ti.ndrange(nb, ti.static(len(LOAD_METRICS))):
+            self.loads_max[b, k] = ti.Vector.zero(self.real, L) - ti.math.inf
+        for b, k in ti.ndrange(nb, self.acc_max.shape[1]):
+            self.acc_max[b, k] = ti.Vector.zero(self.real, L)
+            self.acc_sq[b, k] = ti.Vector.zero(self.real, L)
         for b in range(nb):
-            zero = ti.Vector.zero(self.real, L)
-            self.unloaded_any[b] = zero
-            self.acc_max[b] = zero
-            self.acc_sq[b] = zero
+            self.unloaded_any[b] = ti.Vector.zero(self.real, L)
             self.failed[b] = 0
 
     def run(self, realisations, profiles) -> BatchOutput:
@@ -775,28 +847,20 @@ class BatchedEngine:
             """Per-realisation view of a lane-blocked field: [batch, ...]."""
             return np.moveaxis(f.to_numpy(), -1, 1).reshape(-1, *f.shape[1:])[: self.batch_size]
 
-        lmin = flat(self.layer_min)
+        lmin, loads = flat(self.layer_min), flat(self.loads_max)
         fmax, fmin, unl = (flat(f) for f in (self.force_max, self.force_min, self.unloaded))
-        amax, asq = self.acc_max.to_numpy().reshape(-1), self.acc_sq.to_numpy().reshape(-1)
+        amax, asq, acc = (flat(f) for f in (self.acc_max, self.acc_sq, self.acc_series))
         unl_any = np.rint(self.unloaded_any.to_numpy().reshape(-1)).astype(int)
         n_rec = len(rec_steps)
         nw = self.nw
+        cars = len(self._statics.get("bodies", ())) if nw else 0
         metrics = []
         for pos in range(len(realisations)):
-            metrics.append(
-                metrics_from_reductions(
-                    lmin[pos],
-                    fmax[pos][:nw],
-                    fmin[pos][:nw],
-                    np.rint(unl[pos][:nw]).astype(int),
-                    unl_any[pos],
-                    amax[pos],
-                    asq[pos],
-                    n_rec,
-                    self.F0,
-                    self.plan.dt,
-                )
-            )
+            r = Reductions(lmin[pos], fmax[pos][:nw], fmin[pos][:nw],
+                           np.rint(unl[pos][:nw]).astype(int), unl_any[pos], amax[pos][:cars],
+                           asq[pos][:cars], loads[pos], acc[pos][:, :cars].astype(np.float64),
+                           n_rec)  # fmt: skip
+            metrics.append(metrics_from_reductions(r, self.F0, self.plan.dt))
         records = {}
         if slots:
             series = self.series.to_numpy().astype(np.float64)
@@ -820,7 +884,7 @@ class BatchedEngine:
                     metrics=metrics[pos],
                     nodes=track.nodes,
                     final_deflection=final,
-                    **(dict(zip(CARBODY, carbody[s].T)) if nw else {}),
+                    **(dict(zip(CARBODY, carbody[s].transpose(1, 0, 2))) if nw else {}),
                     frame_t=self.plan.time(rec_steps[self.frame_steps]),
                     frames=np.stack([track.layer_deflection(frames[s], i) for i in layers], 1),
                 )

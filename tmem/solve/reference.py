@@ -119,11 +119,13 @@ class ReferenceEngine:
         recorded = plan.recorded_steps
         n_rec, nw = len(recorded), len(r_w)
         series = {k: np.zeros((n_rec, nw)) for k in ("F", "rail", "wheel", "z")}
-        carbody = np.zeros((n_rec, len(CARBODY) if model.vehicle else 0))
+        n_cars = model.vehicle.n_cars if model.vehicle is not None else 0
+        carbody = np.zeros((len(CARBODY) if model.vehicle else 0, n_rec, n_cars))
         frame_steps = plan.frame_steps(frames)
         frames = np.zeros((len(frame_steps), len(LAYERS), len(track.nodes)))
         frame_of = {int(i): k for k, i in enumerate(frame_steps)}
-        acc = MetricsAccumulator(model.n_wheels, F_static, plan.dt)
+        acc = MetricsAccumulator(model.n_wheels, n_cars, F_static, plan.dt)
+        probes = {}
         i_rec = 0
         for n in steps:
             t = plan.time(n)
@@ -136,7 +138,12 @@ class ReferenceEngine:
             if i_rec < n_rec and recorded[i_rec] == n:
                 layer_min = np.array([Z[d].min() for d in layer_dofs])
                 body_acc = carbody_acceleration(model, Z, Vel)
-                acc.update(layer_min, F, body_acc)
+                phase = plan.phase(n)
+                if phase not in probes:
+                    probes[phase] = track.load_probes(plan.time(phase))
+                zt, vt = Z[: model.n_track], Vel[: model.n_track]
+                loads = [group.loads(zt, vt).max() for group in probes[phase]]
+                acc.update(layer_min, F, body_acc, np.array(loads))
                 series["rail"][i_rec] = Z[model.rail_dofs]
                 if model.n_wheels:
                     series["F"][i_rec] = F
@@ -144,7 +151,7 @@ class ReferenceEngine:
                     series["z"][i_rec] = z
                 if model.vehicle is not None:
                     v, uu = model.vehicle, u[model.n_track :]
-                    carbody[i_rec] = uu[v.carbody_dof], uu[v.carbody_pitch_dof], body_acc
+                    carbody[:, i_rec] = uu[v.carbody_dofs], uu[v.carbody_pitch_dofs], body_acc
                 if i_rec in frame_of:
                     zt = Z[: model.n_track]
                     frames[frame_of[i_rec]] = [
@@ -167,7 +174,7 @@ class ReferenceEngine:
             metrics=acc.result(),
             nodes=track.nodes,
             final_deflection=final,
-            **dict(zip(CARBODY, carbody.T)),
+            **dict(zip(CARBODY, carbody)),
             frame_t=plan.time(recorded[frame_steps]),
             frames=frames,
         )

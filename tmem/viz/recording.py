@@ -182,8 +182,8 @@ def _headline_table(summary: pd.DataFrame, confidence: float) -> pd.DataFrame:
 
 
 def _series_columns(series: pd.DataFrame, name: str) -> list[str]:
-    if name in CARBODY:
-        return [name] if name in series.columns else []
+    if name in series.columns:  # one car's car-body series
+        return [name]
     return [c for c in series.columns if c.startswith(f"{name}_")]
 
 
@@ -195,10 +195,11 @@ def _log_series(rec, r: int, series: pd.DataFrame, distance, label: str = "") ->
         if not cols:
             continue
         values = series[cols].to_numpy(dtype=float) * scale
+        which = "car" if name in CARBODY else "wheel"
         names = (
             [name.replace("_", " ")]
-            if name in CARBODY
-            else [f"wheel {c.rsplit('_', 1)[1]}" for c in cols]
+            if cols == [name]
+            else [f"{which} {c.rsplit('_', 1)[1]}" for c in cols]
         )
         names = [f"{label}, {n}" if label else n for n in names]
         colours = [WHEEL_COLOURS[k % len(WHEEL_COLOURS)] for k in range(len(cols))]

@@ -134,3 +134,23 @@ def test_rare_event_commands_run_and_report(tmp_path):
     assert table["shift"].tolist() == ["least", "mean"]
     assert (table["evaluations"] == 16).all() and (table["norm_mu"] > 0).all()
     assert (tmp_path / "results.md").read_text().startswith("# Rare-event results")
+
+
+def test_train_command_runs(tmp_path):
+    """Two train lengths, two speeds, both sweeps with three cars: the tables, the paired
+    shortfall of one car and the ranking come out (tiny shapes)."""
+    command = [sys.executable, str(ROOT / "experiments/train/run.py"), "--n", "4", "--cars",
+               "1,3", "--speeds", "200,350", "--runs", str(tmp_path / "runs"), "--out",
+               str(tmp_path), *TINY]  # fmt: skip
+    proc = subprocess.run(command, capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr
+    table = pd.read_csv(tmp_path / "train.csv")
+    assert sorted(table["cars"].unique()) == [1, 3] and (table["n"] == 4).all()
+    assert {"pad_force_max", "sperling_wz", "subgrade_stress_max"} <= set(table["metric"])
+    short = pd.read_csv(tmp_path / "underestimate.csv")
+    assert (short["cars"] == 3).all() and len(short) == 2 * table["metric"].nunique()
+    ranking = pd.read_csv(tmp_path / "ranking.csv")
+    assert list(ranking["sweep"]) == ["subgrade", "pad_stiffness"]
+    assert ranking["change_over_range"].notna().all()
+    for name in ("train.png", "ranking.png"):
+        assert (tmp_path / name).stat().st_size > 0

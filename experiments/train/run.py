@@ -1,0 +1,180 @@
+"""Train study (issue 31): one car against three and eight, and the track parameters'
+ranking for the subgrade stress under a three-car train.
+
+1. ``cars``: CRH3 trains of 1, 3 and 8 cars at 200 and 350 km/h on the Chinese mean
+   spectrum (a Hydra multirun with common random numbers: realisation ``i`` has the same
+   profile, in metres of track, at every grid point, so one car and a train are compared
+   realisation by realisation; the one car runs where the middle car of three does).
+2. ``subgrade`` and ``pad_stiffness``: the chapter-7 sweeps (k3 20-100 MN/m^2, k1 20-100
+   MN/m) with ``vehicle.cars=3``.
+
+Every run goes into ``runs/`` beside this file (not in git; resumable: rerun the command
+and every finished batch is kept). Then it writes here ``train.csv`` (mean and 95 %
+interval of each metric per train and speed), ``underestimate.csv`` (how much one car's
+mean falls short of a train's, with the paired interval), ``ranking.csv`` (the change of
+the subgrade stress over each sweep's range), ``train.png`` and ``ranking.png``.
+
+    python experiments/train/run.py                        # 512 realisations per point
+    python experiments/train/run.py --n 4 --runs /tmp/t/runs --out /tmp/t simulation.travel=5
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from tmem.metrics import HEADLINE  # noqa: E402
+from tmem.store import read_point  # noqa: E402
+from tmem.sweep import job_dirs  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+CARS = "1,3,8"
+SPEEDS = "200,350"  # km/h
+SWEEPS = ("subgrade", "pad_stiffness")
+#: The metrics of the study, in the order of the figure's panels.
+METRICS = ("rail_displacement_max", "slab_displacement_max", "base_displacement_max",
+           "pad_force_max", "mortar_stress_max", "subgrade_stress_max", "unloading_rate",
+           "sperling_wz")  # fmt: skip
+Z95 = 1.959963984540054
+
+
+def run(args: list[str]) -> None:
+    command = [sys.executable, "-m", "tmem.experiment", *args]
+    print("+", " ".join(command[1:]), flush=True)
+    subprocess.run(command, check=True)
+
+
+def rows_of(runs: Path) -> pd.DataFrame:
+    """Every realisation's row of every job of a sweep directory, with its grid point."""
+    frames = []
+    for job in job_dirs(runs):
+        rows = pd.read_parquet(job / "realisations.parquet")
+        for key, value in read_point(job).items():
+            rows[key] = value
+        frames.append(rows)
+    return pd.concat(frames, ignore_index=True)
+
+
+def interval(x: np.ndarray) -> tuple[float, float, float]:
+    """Mean and its normal 95 % interval."""
+    m, se = float(np.mean(x)), float(np.std(x, ddof=1) / np.sqrt(len(x)))
+    return m, m - Z95 * se, m + Z95 * se
+
+
+def train_table(rows: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Per train and speed: each metric's mean and interval; and the paired shortfall of
+    one car against each train (``1 - mean_1 / mean_n``, from realisation-wise
+    differences: the same profiles)."""
+    table, short = [], []
+    for (cars, speed), g in rows.groupby(["vehicle.cars", "speed_kmh"]):
+        for m in METRICS:
+            mean, lo, hi = interval(g[m].to_numpy())
+            table.append({"cars": cars, "speed_kmh": speed, "metric": m, "n": len(g),
+                          "mean": mean, "ci_low": lo, "ci_high": hi})  # fmt: skip
+    one = rows[rows["vehicle.cars"] == 1].set_index(["speed_kmh", "realisation"])
+    for (cars, speed), g in rows[rows["vehicle.cars"] > 1].groupby(["vehicle.cars", "speed_kmh"]):
+        g = g.set_index(["speed_kmh", "realisation"])
+        both = g.index.intersection(one.index)
+        for m in METRICS:
+            d = (g.loc[both, m] - one.loc[both, m]).to_numpy() / g.loc[both, m].mean()
+            mean, lo, hi = interval(d)
+            short.append({"cars": cars, "speed_kmh": speed, "metric": m, "n": len(both),
+                          "one_car_short_by": mean, "ci_low": lo, "ci_high": hi})  # fmt: skip
+    return pd.DataFrame(table), pd.DataFrame(short)
+
+
+def ranking_table(runs: dict[str, Path]) -> pd.DataFrame:
+    """Per sweep: the subgrade stress at its lowest and highest value and the paired
+    change between them, relative to the sweep's middle point."""
+    out = []
+    for name, path in runs.items():
+        rows = rows_of(path)
+        key = next(k for k in read_point(job_dirs(path)[0]))
+        values = sorted(rows[key].unique())
+        by = {v: rows[rows[key] == v].set_index("realisation") for v in values}
+        lo, hi, mid = by[values[0]], by[values[-1]], by[values[len(values) // 2]]
+        both = lo.index.intersection(hi.index)
+        m = "subgrade_stress_max"
+        d = (hi.loc[both, m] - lo.loc[both, m]).to_numpy() / mid[m].mean()
+        mean, a, b = interval(d)
+        out.append({"sweep": name, "key": key, "low": values[0], "high": values[-1],
+                    "n": len(both), "change_over_range": mean, "ci_low": a, "ci_high": b,
+                    **{f"mean_at_{v:g}": by[v][m].mean() for v in values}})  # fmt: skip
+    return pd.DataFrame(out)
+
+
+def figures(table: pd.DataFrame, runs: dict[str, Path], out: Path) -> None:
+    fig, axes = plt.subplots(2, 4, figsize=(13, 6), layout="constrained")
+    for ax, m in zip(axes.flat, METRICS):
+        scale, unit = HEADLINE[m]
+        for speed, g in table[table["metric"] == m].groupby("speed_kmh"):
+            g = g.sort_values("cars")
+            err = [(g["mean"] - g["ci_low"]) * scale, (g["ci_high"] - g["mean"]) * scale]
+            ax.errorbar(g["cars"], g["mean"] * scale, yerr=err, fmt="o-", ms=4, capsize=3,
+                        label=f"{speed:g} km/h")  # fmt: skip
+        ax.set_xlabel("cars")
+        ax.set_ylabel(f"{m} ({unit})", fontsize=8)
+        ax.set_xticks(sorted(table["cars"].unique()))
+    axes.flat[0].legend(fontsize=8)
+    n = int(table["n"].min())
+    fig.suptitle(f"mean and 95 % interval over {n} realisations per point", fontsize=9)
+    fig.savefig(out / "train.png", dpi=110)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(6, 3.8), layout="constrained")
+    for name, path in runs.items():
+        rows = rows_of(path)
+        key = next(k for k in read_point(job_dirs(path)[0]))
+        g = rows.groupby(key)["subgrade_stress_max"]
+        mean, sem = g.mean(), g.sem()
+        x = mean.index.to_numpy() / 1e6
+        ax.errorbar(x, mean * 1e-3, yerr=Z95 * sem * 1e-3, fmt="o-", ms=4, capsize=3,
+                    label=f"{name} ({key}, MN/m or MN/m^2)")  # fmt: skip
+    ax.set_xlabel("swept stiffness (MN/m per pad, or per metre)")
+    ax.set_ylabel("subgrade_stress_max (kPa)")
+    ax.legend(fontsize=8)
+    ax.set_title("three-car train, 200 km/h", fontsize=9)
+    fig.savefig(out / "ranking.png", dpi=110)
+    plt.close(fig)
+
+
+def analyse(runs: Path, out: Path) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    table, short = train_table(rows_of(runs / "cars"))
+    table.to_csv(out / "train.csv", index=False)
+    short.to_csv(out / "underestimate.csv", index=False)
+    sweeps = {name: runs / name for name in SWEEPS}
+    ranking = ranking_table(sweeps)
+    ranking.to_csv(out / "ranking.csv", index=False)
+    figures(table, sweeps, out)
+    wide = table.pivot_table(index=["speed_kmh", "cars"], columns="metric", values="mean")
+    print(wide[list(METRICS)].to_string(float_format=lambda x: f"{x:.4g}"))
+    shortfall = short.pivot_table(index=["speed_kmh", "cars"], columns="metric",
+                                  values="one_car_short_by")  # fmt: skip
+    print(shortfall.to_string(float_format=lambda x: f"{x:+.3f}"))
+    print(ranking[["sweep", "change_over_range", "ci_low", "ci_high"]].to_string(index=False))
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--n", type=int, default=512, help="realisations per point")
+    parser.add_argument("--runs", type=Path, default=HERE / "runs", help="sweep directories")
+    parser.add_argument("--out", type=Path, default=HERE, help="where the results go")
+    parser.add_argument("--cars", default=CARS, help="train lengths, a,b,...")
+    parser.add_argument("--speeds", default=SPEEDS, help="km/h, a,b,...")
+    args, extra = parser.parse_known_args()
+    common = [f"n_realisations={args.n}", *extra]
+    run(["-m", f"vehicle.cars={args.cars}", f"speed_kmh={args.speeds}",
+         f"hydra.sweep.dir={args.runs / 'cars'}", *common])  # fmt: skip
+    for name in SWEEPS:
+        run([f"+sweep={name}", "vehicle.cars=3", "record=[]",
+             f"hydra.sweep.dir={args.runs / name}", *common])  # fmt: skip
+    analyse(args.runs, args.out)

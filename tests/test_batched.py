@@ -10,7 +10,7 @@ import tmem
 from tmem.irregularity import Profile
 from tmem.scenario import Scenario, build
 from tmem.solve.assembly import BW, band_from_sparse, band_matrices
-from tmem.solve.batched import BatchedEngine, diagonals
+from tmem.solve.batched import NEGLIGIBLE, BatchedEngine, bandwidth, diagonals, wheel_windows
 from tmem.solve.equilibrium import static_equilibrium
 from tmem.solve.plan import Plan
 from tmem.solve.reference import ReferenceEngine
@@ -53,6 +53,26 @@ def test_diagonals_keep_every_nonzero_of_any_phase_at_its_offset():
     assert offsets == ((),) and vals.shape == (3, 1) and not vals.any()
     with pytest.raises(ValueError, match="periods"):
         diagonals(band, period=3)
+
+
+def test_wheel_windows_keep_every_entry_that_counts():
+    """Each row's window of consecutive wheels holds every entry above NEGLIGIBLE of its
+    column's largest, is as narrow as that allows (but never below ``least``), and the
+    bandwidth is the farthest coupling that counts."""
+    x = np.linspace(0.0, 100.0, 201)
+    wheels = np.array([10.0, 12.5, 40.0, 42.5, 80.0, 82.5])
+    y = np.exp(-4.0 * np.abs(x[:, None] - wheels[None, :]))[None]  # one phase
+    start, width = wheel_windows(y, 1)
+    kept = np.zeros(y.shape[1:], dtype=bool)
+    for i, s in enumerate(start):
+        kept[i, s : s + width] = True
+    limit = np.broadcast_to(NEGLIGIBLE * y[0].max(axis=0), kept.shape)
+    assert np.all(y[0][~kept] <= limit[~kept])
+    assert 1 < width < len(wheels)
+    assert wheel_windows(y, width - 1)[1] == width  # the fewest
+    assert wheel_windows(y, 5)[1] == 5 and wheel_windows(y, 9)[1] == 6
+    g = np.exp(-4.0 * np.abs(wheels[:, None] - wheels[None, :]))
+    assert bandwidth(g) == 1  # only the pairs 2.5 m apart couple
 
 
 @pytest.mark.parametrize(

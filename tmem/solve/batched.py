@@ -56,13 +56,14 @@ newton_change_ti = ti.func(newton_change)
 FORCE, RAIL, WHEEL, IRREGULARITY = (SERIES.index(name) for name in SERIES)
 #: The fields that hold a model's matrices (BatchedEngine.load refills them) ...
 MATRICES = ("lu_diagonals", "m_diagonals", "c_diagonals", "g_track", "z0_track", "layer", "rail",
-            "y_track", "compliance", "y_veh", "a_veh_inv", "m_veh", "c_veh", "k_veh", "g_veh",
-            "z0_veh", "delta0", "wheel", "r_wheel", "f0", "pad_dofs", "pad_disp", "pad_vel",
-            "pad_valid", "support_dofs", "support_disp", "support_vel",
+            "y_track", "y_start", "compliance", "y_veh", "a_veh_inv", "m_veh", "c_veh",
+            "k_veh", "g_veh", "z0_veh", "delta0", "wheel", "r_wheel", "f0", "pad_dofs",
+            "pad_disp", "pad_vel", "pad_valid", "support_dofs", "support_disp", "support_vel",
             "support_group")  # fmt: skip
 #: ... and of those, the integer ones (indices), those kept in float64 (the static wheel
 #: forces, where the contact Newton starts) and the band matrices, a vector per row.
-INDICES = ("layer", "rail", "wheel", "pad_dofs", "pad_valid", "support_dofs", "support_group")
+INDICES = ("layer", "rail", "wheel", "y_start", "pad_dofs", "pad_valid", "support_dofs",
+           "support_group")  # fmt: skip
 WIDE = ("f0",)
 ROWS = ("lu_diagonals", "m_diagonals", "c_diagonals", "pad_dofs", "pad_disp", "pad_vel",
         "support_dofs", "support_disp", "support_vel")  # fmt: skip
@@ -72,6 +73,12 @@ ROW_PERIOD = {"shared": 1, "per_dof_type": DOFS_PER_NODE}
 #: The Taichi type of a field from the dtype of the numpy array that fills it.
 TI_DTYPE = {np.dtype(np.int32): ti.i32, np.dtype(np.float32): ti.f32, np.dtype(np.float64): ti.f64}
 BODY_ACC = CARBODY.index("carbody_acceleration")
+#: An entry of ``Y_q = A_q^-1 B`` or of the compliance below this fraction of its column's
+#: largest is left out: within one step the track answers a wheel's force only within
+#: ~10 m (``A_q`` is dominated by ``a0 M``), and what is left out is ~1e-18 of the sums
+#: it would enter, below their round-off.
+NEGLIGIBLE = 2.0**-64
+WHEELS_PER_CAR = 4
 
 
 @dataclass
@@ -80,6 +87,29 @@ class BatchOutput:
 
     metrics: list[dict]
     records: dict[int, Result]
+
+
+def wheel_windows(y: np.ndarray, least: int) -> tuple[np.ndarray, int]:
+    """For ``y[..., rows, wheels]`` (any leading phase axes): the first wheel ``start[i]``
+    of each row's window of ``width`` consecutive wheels, the fewest that hold every
+    entry of the row above ``NEGLIGIBLE`` of its column's largest (in any phase), and at
+    least ``least`` (or all)."""
+    big = np.abs(y) > NEGLIGIBLE * np.abs(y).max(axis=(*range(y.ndim - 2), -2), keepdims=True)
+    big = big.reshape(-1, *y.shape[-2:]).any(axis=0)
+    nw = y.shape[-1]
+    own = np.argmax(np.abs(y).reshape(-1, *y.shape[-2:]).max(axis=0), axis=1)
+    lo = np.where(big.any(axis=1), np.argmax(big, axis=1), own)
+    hi = np.where(big.any(axis=1), nw - 1 - np.argmax(big[:, ::-1], axis=1), own)
+    width = min(max(int(np.max(hi - lo + 1)), least), nw)
+    return np.clip(lo, 0, nw - width), width
+
+
+def bandwidth(g: np.ndarray) -> int:
+    """The largest ``|j - m|`` of an entry of ``g[..., j, m]`` (any leading phase axes)
+    above ``NEGLIGIBLE`` of its column's largest."""
+    a = np.abs(g).reshape(-1, *g.shape[-2:]).max(axis=0)
+    j, m = np.nonzero(a > NEGLIGIBLE * a.max(axis=0, keepdims=True))
+    return int(np.max(np.abs(j - m)))
 
 
 def diagonals(band: np.ndarray, period: int = 1) -> tuple[tuple[tuple[int, ...], ...], np.ndarray]:
@@ -175,11 +205,18 @@ class BatchedEngine:
             rail_rhs = np.zeros((n, nw))
             rail_rhs[model.rail_dofs, np.arange(nw)] = 1.0
             y_track = np.stack([solve_band(a, rail_rhs) for a in A])
+            compliance = y_track[:, model.rail_dofs, :] - y_veh[v.wheel_dofs, :][None]
+            # Each track row keeps the window of wheels whose Y reaches it, and the Newton
+            # the band of wheels the compliance couples; at least a car's four, so that
+            # one car keeps all of them and the arithmetic it had before trains.
+            start, y_width = wheel_windows(y_track, WHEELS_PER_CAR)
+            near = np.arange(y_width)[None, :] + start[:, None]
             host.update(
                 a_veh_inv=a_veh_inv,
                 y_veh=y_veh,
-                y_track=y_track,
-                compliance=y_track[:, model.rail_dofs, :] - y_veh[v.wheel_dofs, :][None],
+                y_track=np.take_along_axis(y_track, near[None], axis=2),
+                y_start=start,
+                compliance=compliance,
             )
         # The state is the deviation from static equilibrium, u = Z - Z0: the solves then
         # carry round-off relative to the dynamic response, not to the static deflection
@@ -214,7 +251,9 @@ class BatchedEngine:
             statics.update(bodies=tuple(int(i) for i in v.carbody_dofs),
                            pitches=tuple(int(i) for i in v.carbody_pitch_dofs),
                            hertz_G=float(getattr(c, "G", 0.0)),
-                           linear_kc=float(getattr(c, "kc", 0.0)))  # fmt: skip
+                           linear_kc=float(getattr(c, "kc", 0.0)), y_width=y_width,
+                           bandwidth=max(bandwidth(host["compliance"]),
+                                         min(nw, WHEELS_PER_CAR) - 1))  # fmt: skip
         return {"matrices": host, "Z0": Z0, "F0": F0, "statics": statics}
 
     def _probes(self, track) -> dict:
@@ -510,32 +549,35 @@ class BatchedEngine:
         """One condensed Newton step on the wheel forces ``F`` (N) of one lane:
         ``delta = ds - G_q F``, ``R = F - F_hertz(delta)``, ``(I + K_t G_q) dF = R``
         (Gaussian elimination; the matrix is close to the identity scaled by contact
-        stiffness times compliance, no pivoting needed). Returns ``(dF, change)``. The
-        loops are not unrolled: a train's wheels would make ``nw^3`` statements of it,
-        and the compile time grows faster than the code."""
+        stiffness times compliance, no pivoting needed) within the compliance's
+        ``bandwidth`` (wheels farther apart do not feel each other within a step; one
+        car's four all do), where the elimination keeps its nonzeros. Returns ``(dF,
+        change)``. The loops are not unrolled: a train's wheels would make ``nw^3``
+        statements of it, and the compile time grows faster than the code."""
         nw = ti.static(self.nw)
+        w = ti.static(self.bandwidth)
         delta = ds
         for j in range(nw):
-            for m in range(nw):
+            for m in range(ti.max(j - w, 0), ti.min(j + w + 1, nw)):
                 delta[j] -= self.compliance[q, j, m] * F[m]
         R = ti.Vector.zero(ti.f64, nw)
         J = ti.Matrix.identity(ti.f64, nw)
         for j in range(nw):
             fh, kt = self.hertz(delta[j])
             R[j] = F[j] - fh
-            for m in range(nw):
+            for m in range(ti.max(j - w, 0), ti.min(j + w + 1, nw)):
                 J[j, m] += kt * self.compliance[q, j, m]
-        for c in range(nw):
-            for r in range(c + 1, nw):
+        for c in range(nw):  # the band keeps its width: no fill beyond it
+            for r in range(c + 1, ti.min(c + w + 1, nw)):
                 f = J[r, c] / J[c, c]
-                for m in range(c, nw):
+                for m in range(c, ti.min(c + w + 1, nw)):
                     J[r, m] -= f * J[c, m]
                 R[r] -= f * R[c]
         dF = ti.Vector.zero(ti.f64, nw)
         for cc in range(nw):
             c = nw - 1 - cc
             acc = R[c]
-            for m in range(c + 1, nw):
+            for m in range(c + 1, ti.min(c + w + 1, nw)):
                 acc -= J[c, m] * dF[m]
             dF[c] = acc / J[c, c]
         return dF, newton_change_ti(dF, F - dF)
@@ -596,8 +638,10 @@ class BatchedEngine:
         """Row ``i`` of block ``b``'s new track deviation ``u = Z* - Y_q F`` (m or rad),
         while ``z_star`` and ``force`` hold the step's."""
         zn = self.z_star[b, i]
-        for j in ti.static(range(self.nw)):
-            zn -= self.y_track[q, i, j] * self.force[b, j]
+        if ti.static(self.nw > 0):  # the wheels of row i's window
+            first = self.y_start[i]
+            for k in ti.static(range(self.y_width)):
+                zn -= self.y_track[q, i, k] * self.force[b, first + k]
         return zn
 
     @ti.func

@@ -379,9 +379,10 @@ def _study_blueprint(
         deepest = TRACK_SCALE * max(-float(f["rail"].min()), 1e-5)
         rulers = rrb.Rulers(True, name_x="r (m)", name_y="down (0.1 mm)")
         bounds = rrb.VisualBounds2D(x_range=r_range, y_range=[-0.3 * deepest, 1.2 * deepest])
+        wheels = len(scene[0]["wheel_positions"])
         name = (
             f"moving track, {title}: rail, slab, base deflection (0.1 mm, down) "
-            "along r (m), pads, wheels 1-4 rear to front (moving right)"
+            f"along r (m), pads, wheels 1-{wheels} rear to front (moving right)"
         )
         views = [
             rrb.Spatial2DView(

@@ -13,6 +13,7 @@ from tmem.model.vehicle import GRAVITY, HalfCarParams, train
 from tmem.scenario import Scenario, build
 from tmem.solve.equilibrium import static_equilibrium
 from tmem.solve.reference import ReferenceEngine
+from tmem.study import BatchRunner
 
 CRH3 = HalfCarParams(2e4, 2.735e5, 1600.0, 3400.0, 1200.0, 1.04e6, 5e4, 0.4e6, 6e4, 1.25, 8.6875)
 P0 = (CRH3.mv + 2 * CRH3.mb + 4 * CRH3.mw) * GRAVITY / 4
@@ -180,5 +181,9 @@ def test_metric_names_of_a_train():
     assert "contact_force_min_12" in names and "contact_force_min_13" not in names
     assert {f"sperling_wz_car{k}" for k in (1, 2, 3)} <= set(names)
     one = metric_names(4, 1)
+    # The study's stored columns are the engines' metrics, in order (a train's resume
+    # reads its batches back against them).
+    scenario, res = reference([*STEADY, "vehicle.cars=2"])
+    assert BatchRunner(scenario, 1).columns({})[2:] == list(res.metrics)
     assert not any("_car" in n for n in one) and {"sperling_wz", *LOAD_METRICS} <= set(one)
     assert set(LOAD_METRICS) <= set(metric_names(0, 0))

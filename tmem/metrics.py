@@ -180,7 +180,7 @@ def metrics_from_reductions(r: Reductions, static_loads, dt) -> dict[str, float]
     return out
 
 
-def metric_names(n_wheels: int, n_cars: int = 1) -> list[str]:
+def metric_names(n_wheels: int, n_cars: int) -> list[str]:
     """The metric names of a realisation with ``n_wheels`` wheels on ``n_cars`` cars (no
     car: moving loads), in their stored order (those :func:`metrics_from_reductions`
     returns)."""

@@ -137,7 +137,7 @@ class RareEvent:
         if cfg.get("rare_event") is None:
             return None
         r = cfg.rare_event
-        names = metric_names(model.n_wheels)
+        names = metric_names(model.n_wheels, model.n_cars)
         if r.metric not in names:
             raise ConfigError("rare_event.metric", r.metric, f"must be one of {', '.join(names)}")
         if not np.isfinite(r.threshold):

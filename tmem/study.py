@@ -204,7 +204,8 @@ class BatchRunner:
 
     def columns(self, point: dict) -> list[str]:
         """The columns of a stored row: grid coordinates, identifiers, metrics."""
-        return [*point, *ID_COLUMNS, *metric_names(self.scenario.model.n_wheels)]
+        model = self.scenario.model
+        return [*point, *ID_COLUMNS, *metric_names(model.n_wheels, model.n_cars)]
 
 
 def check_capacity(scenario: Scenario, run_dir, n_columns: int) -> None:

@@ -62,6 +62,11 @@ class Model:
         return np.asarray(src, dtype=float)
 
     @property
+    def n_cars(self) -> int:
+        """Number of cars (0 for moving loads)."""
+        return 0 if self.vehicle is None else self.vehicle.n_cars
+
+    @property
     def n_wheels(self) -> int:
         """Number of contact points (0 for moving loads)."""
         return 0 if self.vehicle is None else len(self.wheel_positions)

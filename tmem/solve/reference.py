@@ -119,12 +119,11 @@ class ReferenceEngine:
         recorded = plan.recorded_steps
         n_rec, nw = len(recorded), len(r_w)
         series = {k: np.zeros((n_rec, nw)) for k in ("F", "rail", "wheel", "z")}
-        n_cars = model.vehicle.n_cars if model.vehicle is not None else 0
-        carbody = np.zeros((len(CARBODY) if model.vehicle else 0, n_rec, n_cars))
+        carbody = np.zeros((len(CARBODY) if model.vehicle else 0, n_rec, model.n_cars))
         frame_steps = plan.frame_steps(frames)
         frames = np.zeros((len(frame_steps), len(LAYERS), len(track.nodes)))
         frame_of = {int(i): k for k, i in enumerate(frame_steps)}
-        acc = MetricsAccumulator(model.n_wheels, n_cars, F_static, plan.dt)
+        acc = MetricsAccumulator(model.n_wheels, model.n_cars, F_static, plan.dt)
         probes = {}
         i_rec = 0
         for n in steps:

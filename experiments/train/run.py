@@ -11,7 +11,8 @@ ranking for the subgrade stress under a three-car train.
 Every run goes into ``runs/`` beside this file (not in git; resumable: rerun the command
 and every finished batch is kept). Then it writes here ``train.csv`` (mean and 95 %
 interval of each metric per train and speed), ``underestimate.csv`` (how much one car's
-mean falls short of a train's, with the paired interval), ``ranking.csv`` (the change of
+mean falls short of a train's, with the paired interval), ``middle_car.csv`` (the same
+for the middle car of three, on its own wheels), ``ranking.csv`` (the change of
 the subgrade stress over each sweep's range), ``train.png`` and ``ranking.png``.
 
     python experiments/train/run.py                        # 512 realisations per point
@@ -33,7 +34,8 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from tmem.metrics import HEADLINE  # noqa: E402
-from tmem.store import read_point  # noqa: E402
+from tmem.model.vehicle import GRAVITY  # noqa: E402
+from tmem.store import read_config, read_point  # noqa: E402
 from tmem.sweep import job_dirs  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
@@ -45,6 +47,10 @@ METRICS = ("rail_displacement_max", "slab_displacement_max", "base_displacement_
            "pad_force_max", "mortar_stress_max", "subgrade_stress_max", "unloading_rate",
            "sperling_wz")  # fmt: skip
 Z95 = 1.959963984540054
+#: The middle car of three runs where the one car does (r = 0): its own wheels' and car
+#: body's metrics against the one car's isolate what the neighbours do through the track
+#: from a maximum taken over more wheels and cars.
+MIDDLE = ("contact_force_max", "unloading_rate", "carbody_acc_max", "sperling_wz")
 
 
 def run(args: list[str]) -> None:
@@ -90,6 +96,30 @@ def train_table(rows: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
             short.append({"cars": cars, "speed_kmh": speed, "metric": m, "n": len(both),
                           "one_car_short_by": mean, "ci_low": lo, "ci_high": hi})  # fmt: skip
     return pd.DataFrame(table), pd.DataFrame(short)
+
+
+def middle_car(rows: pd.DataFrame, p0: float) -> pd.DataFrame:
+    """Per speed: the middle car of three (wheels 5-8, car 2) against the one car, paired
+    realisation by realisation: ``1 - mean_1 / mean_middle`` and its interval."""
+    out = []
+    for speed, g in rows.groupby("speed_kmh"):
+        one = g[g["vehicle.cars"] == 1].set_index("realisation")
+        three = g[g["vehicle.cars"] == 3].set_index("realisation")
+        if one.empty or three.empty:
+            continue
+        f_max = three[[f"contact_force_max_{j}" for j in (5, 6, 7, 8)]].max(axis=1)
+        f_min = three[[f"contact_force_min_{j}" for j in (5, 6, 7, 8)]].min(axis=1)
+        mid = pd.DataFrame({"contact_force_max": f_max, "unloading_rate": (p0 - f_min) / p0,
+                            "carbody_acc_max": three["carbody_acc_max_car2"],
+                            "sperling_wz": three["sperling_wz_car2"]})  # fmt: skip
+        both = mid.index.intersection(one.index)
+        for m in MIDDLE:
+            d = (mid.loc[both, m] - one.loc[both, m]).to_numpy() / mid.loc[both, m].mean()
+            mean, lo, hi = interval(d)
+            out.append({"speed_kmh": speed, "metric": m, "n": len(both),
+                        "one_car": one.loc[both, m].mean(), "middle_car": mid.loc[both, m].mean(),
+                        "one_car_short_by": mean, "ci_low": lo, "ci_high": hi})  # fmt: skip
+    return pd.DataFrame(out)
 
 
 def ranking_table(runs: dict[str, Path]) -> pd.DataFrame:
@@ -148,9 +178,14 @@ def figures(table: pd.DataFrame, runs: dict[str, Path], out: Path) -> None:
 
 def analyse(runs: Path, out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
-    table, short = train_table(rows_of(runs / "cars"))
+    rows = rows_of(runs / "cars")
+    table, short = train_table(rows)
     table.to_csv(out / "train.csv", index=False)
     short.to_csv(out / "underestimate.csv", index=False)
+    v = read_config(job_dirs(runs / "cars")[0])["vehicle"]
+    p0 = (v["mv"] + 2 * v["mb"] + 4 * v["mw"]) * GRAVITY / 4  # every wheel's static load
+    middle = middle_car(rows, p0)
+    middle.to_csv(out / "middle_car.csv", index=False)
     sweeps = {name: runs / name for name in SWEEPS}
     ranking = ranking_table(sweeps)
     ranking.to_csv(out / "ranking.csv", index=False)
@@ -160,6 +195,7 @@ def analyse(runs: Path, out: Path) -> None:
     shortfall = short.pivot_table(index=["speed_kmh", "cars"], columns="metric",
                                   values="one_car_short_by")  # fmt: skip
     print(shortfall.to_string(float_format=lambda x: f"{x:+.3f}"))
+    print(middle.to_string(index=False, float_format=lambda x: f"{x:.4g}"))
     print(ranking[["sweep", "change_over_range", "ci_low", "ci_high"]].to_string(index=False))
 
 

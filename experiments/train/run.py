@@ -42,6 +42,7 @@ HERE = Path(__file__).resolve().parent
 CARS = "1,3,8"
 SPEEDS = "200,350"  # km/h
 SWEEPS = ("subgrade", "pad_stiffness")
+LABELS = {"subgrade": "MN/m^2", "pad_stiffness": "MN/m per pad"}
 #: The metrics of the study, in the order of the figure's panels.
 METRICS = ("rail_displacement_max", "slab_displacement_max", "base_displacement_max",
            "pad_force_max", "mortar_stress_max", "subgrade_stress_max", "unloading_rate",
@@ -167,8 +168,8 @@ def figures(table: pd.DataFrame, runs: dict[str, Path], out: Path) -> None:
         mean, sem = g.mean(), g.sem()
         x = mean.index.to_numpy() / 1e6
         ax.errorbar(x, mean * 1e-3, yerr=Z95 * sem * 1e-3, fmt="o-", ms=4, capsize=3,
-                    label=f"{name} ({key}, MN/m or MN/m^2)")  # fmt: skip
-    ax.set_xlabel("swept stiffness (MN/m per pad, or per metre)")
+                    label=f"{name}: {key} ({LABELS[name]})")  # fmt: skip
+    ax.set_xlabel("swept stiffness (MN/m per pad, or MN/m^2)")
     ax.set_ylabel("subgrade_stress_max (kPa)")
     ax.legend(fontsize=8)
     ax.set_title("three-car train, 200 km/h", fontsize=9)

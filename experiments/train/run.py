@@ -35,6 +35,7 @@ import pandas as pd  # noqa: E402
 
 from tmem.metrics import HEADLINE  # noqa: E402
 from tmem.model.vehicle import GRAVITY  # noqa: E402
+from tmem.stats import summary  # noqa: E402
 from tmem.store import read_config, read_point  # noqa: E402
 from tmem.sweep import job_dirs  # noqa: E402
 
@@ -47,7 +48,6 @@ LABELS = {"subgrade": "MN/m^2", "pad_stiffness": "MN/m per pad"}
 METRICS = ("rail_displacement_max", "slab_displacement_max", "base_displacement_max",
            "pad_force_max", "mortar_stress_max", "subgrade_stress_max", "unloading_rate",
            "sperling_wz")  # fmt: skip
-Z95 = 1.959963984540054
 #: The middle car of three runs where the one car does (r = 0): its own wheels' and car
 #: body's metrics against the one car's isolate what the neighbours do through the track
 #: from a maximum taken over more wheels and cars.
@@ -61,20 +61,16 @@ def run(args: list[str]) -> None:
 
 
 def rows_of(runs: Path) -> pd.DataFrame:
-    """Every realisation's row of every job of a sweep directory, with its grid point."""
-    frames = []
-    for job in job_dirs(runs):
-        rows = pd.read_parquet(job / "realisations.parquet")
-        for key, value in read_point(job).items():
-            rows[key] = value
-        frames.append(rows)
-    return pd.concat(frames, ignore_index=True)
+    """Every realisation's row of every job of a sweep directory (a row holds its grid
+    point's coordinates)."""
+    return pd.concat([pd.read_parquet(job / "realisations.parquet") for job in job_dirs(runs)],
+                     ignore_index=True)  # fmt: skip
 
 
 def interval(x: np.ndarray) -> tuple[float, float, float]:
-    """Mean and its normal 95 % interval."""
-    m, se = float(np.mean(x)), float(np.std(x, ddof=1) / np.sqrt(len(x)))
-    return m, m - Z95 * se, m + Z95 * se
+    """Mean and its 95 % t-interval (:func:`tmem.stats.summary`)."""
+    s = summary(x)
+    return s["mean"], s["ci_low"], s["ci_high"]
 
 
 def train_table(rows: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -164,10 +160,10 @@ def figures(table: pd.DataFrame, runs: dict[str, Path], out: Path) -> None:
     for name, path in runs.items():
         rows = rows_of(path)
         key = next(k for k in read_point(job_dirs(path)[0]))
-        g = rows.groupby(key)["subgrade_stress_max"]
-        mean, sem = g.mean(), g.sem()
-        x = mean.index.to_numpy() / 1e6
-        ax.errorbar(x, mean * 1e-3, yerr=Z95 * sem * 1e-3, fmt="o-", ms=4, capsize=3,
+        x = np.sort(rows[key].unique())
+        m, lo, hi = np.array([interval(rows.loc[rows[key] == v, "subgrade_stress_max"])
+                              for v in x]).T * 1e-3  # fmt: skip
+        ax.errorbar(x / 1e6, m, yerr=[m - lo, hi - m], fmt="o-", ms=4, capsize=3,
                     label=f"{name}: {key} ({LABELS[name]})")  # fmt: skip
     ax.set_xlabel("swept stiffness (MN/m per pad, or MN/m^2)")
     ax.set_ylabel("subgrade_stress_max (kPa)")

@@ -552,8 +552,8 @@ class BatchedEngine:
         stiffness times compliance, no pivoting needed) within the compliance's
         ``bandwidth`` (wheels farther apart do not feel each other within a step; one
         car's four all do), where the elimination keeps its nonzeros. Returns ``(dF,
-        change)``. The loops are not unrolled: a train's wheels would make ``nw^3``
-        statements of it, and the compile time grows faster than the code."""
+        change)``. The loops are not unrolled: unrolled over a train's wheels they were
+        ``nw^3`` statements, and the compile time grows faster than the code."""
         nw = ti.static(self.nw)
         w = ti.static(self.bandwidth)
         delta = ds

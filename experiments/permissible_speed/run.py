@@ -1,0 +1,238 @@
+"""Permissible speed by track quality: P(unloading rate > 0.6) per passage against speed,
+by subset simulation, and the speed at which it crosses 1e-4 and 1e-6.
+
+For each track quality (``QUALITIES``) the subset runs go down the speeds from 400 km/h
+and stop below the first speed whose upper 95 % bound is under the lowest target: the
+probability grows with speed (experiments/speed), so the slower speeds only add cost.
+Each run is ``python -m tmem.experiment +study=rare_event`` in-process, in its own
+directory under ``runs/`` beside this file (not in git; resumable level by level: rerun
+the command). Then it writes here ``probability.csv`` (one row per quality and speed),
+``crossings.csv`` (the speed per quality and target, with its interval) and
+``permissible_speed.png``.
+
+    python experiments/permissible_speed/run.py                  # the study, resumable
+    python experiments/permissible_speed/run.py --report         # tables of finished runs
+    python experiments/permissible_speed/run.py --n 20 --speeds 300,400 \\
+        --runs /tmp/ps --out /tmp/ps simulation.travel=2         # a look
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+import tmem  # noqa: E402
+from tmem.errors import ConfigError  # noqa: E402
+from tmem.rare_event import run_rare_event  # noqa: E402
+from tmem.scenario import Scenario  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+#: Track quality -> its irregularity overrides: Gaussian amplitudes (SPEC 6), and the
+#: thesis's fixed amplitudes for the Chinese mean.
+QUALITIES = {
+    "chinese_63.2_fixed": ["irregularity=chinese", "irregularity.amplitudes=fixed"],
+    "chinese_63.2": ["irregularity=chinese", "irregularity.amplitudes=gaussian"],
+    "chinese_90": [
+        "irregularity=chinese",
+        "irregularity.percentile=90",
+        "irregularity.amplitudes=gaussian",
+    ],  # fmt: skip
+    "german_low": ["irregularity=german_low", "irregularity.amplitudes=gaussian"],
+    "german_high": ["irregularity=german_high", "irregularity.amplitudes=gaussian"],
+}
+SPEEDS = (400, 375, 350, 325, 300, 275, 250, 225, 200)  # km/h, in the order run
+LIMIT = 0.6  # the unloading rate's limit
+TARGETS = (1e-4, 1e-6)  # P per passage
+#: The window: 20 m recorded after the default 20 m lead-in, where subset simulation was
+#: checked against 20,000 plain passages (experiments/rare_event, 5b).
+WINDOW = ["simulation.travel=20"]
+PER_KM = 1000.0 / 20.0  # passages of 20 m in a km: P per km ~ PER_KM * P (P << 1)
+
+
+def overrides(quality: str, speed: float, args, extra: list[str]) -> list[str]:
+    return [*QUALITIES[quality], f"speed_kmh={speed}", *WINDOW, "+study=rare_event",
+            "rare_event.metric=unloading_rate", f"rare_event.threshold={args.limit}",
+            f"rare_event.n_per_level={args.n}", f"rare_event.max_levels={args.levels}",
+            *extra]  # fmt: skip
+
+
+def answer(table: pd.DataFrame) -> dict:
+    """The last row of a run's rare_event.csv: the estimate where the threshold was
+    reached, else only its upper bound (``P`` NaN, ``ci_low`` 0)."""
+    last = table.iloc[-1]
+    if last["reached"]:
+        return {"P": last["probability"], "cov": last["cov"], "ci_low": last["ci_low"],
+                "ci_high": last["ci_high"], "reached": True}  # fmt: skip
+    return {"P": np.nan, "cov": np.nan, "ci_low": 0.0, "ci_high": last["ci_high"],
+            "reached": False}  # fmt: skip
+
+
+def run_one(quality: str, speed: float, args, extra: list[str]) -> dict:
+    """Run (or resume) one subset study; its answer, evaluations and seconds (summed over
+    the invocations that computed it, in ``seconds.txt`` of its directory)."""
+    run_dir = args.runs / f"{quality}_{speed:g}"
+    start = time.monotonic()
+    spent = run_dir / "seconds.txt"
+    before = float(spent.read_text()) if spent.exists() else 0.0
+    print(f"== {quality} at {speed:g} km/h: {run_dir}", flush=True)
+    scenario = Scenario.from_config(tmem.load_config(overrides(quality, speed, args, extra)))
+    try:
+        table = run_rare_event(scenario, run_dir, progress=not args.quiet)
+    except ConfigError as err:  # the limit below level 0's median: P >= 0.5
+        if err.key != "rare_event.threshold":
+            raise
+        print(f"   {err}", flush=True)
+        row = {"P": 0.5, "cov": np.nan, "ci_low": 0.5, "ci_high": 1.0, "reached": True}
+        return {**row, "evaluations": args.n, "seconds": time.monotonic() - start}
+    seconds = before + time.monotonic() - start
+    spent.write_text(f"{seconds:.1f}\n")
+    row = answer(table)
+    print(f"   P = {row['P']:.3g} [{row['ci_low']:.3g}, {row['ci_high']:.3g}] in {seconds:.0f} s",
+          flush=True)  # fmt: skip
+    return {**row, "evaluations": int(table["evaluations"].iloc[-1]), "seconds": seconds}
+
+
+def crossing(speeds, values, target: float) -> float:
+    """The speed at which ``values`` (rising with ``speeds``, ascending) reach ``target``,
+    interpolated linearly in log P between the two computed speeds around it; ``-inf``
+    where the lowest speed is already at or above it, ``+inf`` where the highest is
+    below it, NaN where a neighbour has no value."""
+    speeds, values = np.asarray(speeds, float), np.asarray(values, float)
+    below = np.flatnonzero(~(values >= target))  # NaN counts as below: checked next
+    if not len(below):
+        return -np.inf
+    i = below[-1]
+    if i == len(values) - 1:
+        return np.inf
+    lo, hi = values[i], values[i + 1]
+    if np.isnan(lo) or np.isnan(hi):
+        return np.nan
+    if lo <= 0:
+        return speeds[i + 1]
+    f = (np.log(target) - np.log(lo)) / (np.log(hi) - np.log(lo))
+    return speeds[i] + f * (speeds[i + 1] - speeds[i])
+
+
+def crossings(table: pd.DataFrame) -> pd.DataFrame:
+    """Per quality and target (per passage, and per km for 1e-4): the crossing speed and
+    its interval, from the curves of ``P`` and of its interval's two ends."""
+    rows = []
+    targets = [(t, "passage", 1.0) for t in TARGETS] + [(TARGETS[0], "km", PER_KM)]
+    for quality, g in table.groupby("quality", sort=False):
+        g = g.sort_values("speed_kmh")
+        v = g["speed_kmh"].to_numpy()
+        for target, per, scale in targets:
+            rows.append({
+                "quality": quality, "target": target, "per": per,
+                "speed_kmh": crossing(v, scale * g["P"], target),
+                "low": crossing(v, scale * g["ci_high"], target),
+                "high": crossing(v, scale * g["ci_low"], target),
+            })  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def describe(r, speeds) -> str:
+    """A crossing in words: ``302 [291, 310] km/h``, ``> 400 km/h``, ``in [250, 275] km/h``
+    (``speeds``: those computed for its quality)."""
+    if r.low == np.inf:
+        return f"> {max(speeds):g} km/h"
+    if r.high == -np.inf:
+        return f"< {min(speeds):g} km/h"
+    low = "<" if r.low == -np.inf else f"{r.low:.0f}"
+    high = ">" if r.high == np.inf else f"{r.high:.0f}"
+    if np.isfinite(r.speed_kmh):
+        return f"{r.speed_kmh:.0f} [{low}, {high}] km/h"
+    return f"in [{low}, {high}] km/h"
+
+
+def figure(table: pd.DataFrame, path: Path) -> None:
+    fig, ax = plt.subplots(figsize=(7.5, 5))
+    for k, (quality, g) in enumerate(table.groupby("quality", sort=False)):
+        g = g.sort_values("speed_kmh")
+        colour = f"C{k}"
+        est = g[g["reached"]]
+        ax.errorbar(est["speed_kmh"], est["P"], yerr=[est["P"] - est["ci_low"],
+                    est["ci_high"] - est["P"]], color=colour, marker="o", ms=4, capsize=3,
+                    label=quality.replace("_", " "))  # fmt: skip
+        bound = g[~g["reached"]]
+        ax.plot(bound["speed_kmh"], bound["ci_high"], "v", color=colour, ms=6, mfc="none")
+    for target, style in zip(TARGETS, ("--", ":")):
+        ax.axhline(target, color="k", ls=style, lw=1, label=f"target {target:.0e}")
+    ax.set_yscale("log")
+    ax.set_xlabel("speed (km/h)")
+    ax.set_ylabel(f"P(unloading rate > {LIMIT}) per 20 m passage")
+    ax.set_title("open triangles: upper 95 % bound where the limit was beyond the levels")
+    ax.legend(fontsize=8, loc="lower right")
+    ax.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def report(args) -> pd.DataFrame:
+    """probability.csv, crossings.csv and the figure from the stored rows."""
+    path = args.runs / "probability.csv"
+    if not path.exists():
+        sys.exit(f"{path}: no finished runs; run the study first")
+    table = pd.read_csv(path)
+    table = table.sort_values(["quality", "speed_kmh"], key=order, ignore_index=True)
+    cross = crossings(table)
+    args.out.mkdir(parents=True, exist_ok=True)
+    table.to_csv(args.out / "probability.csv", index=False)
+    cross.to_csv(args.out / "crossings.csv", index=False)
+    figure(table, args.out / "permissible_speed.png")
+    print("\n| quality | P > 1e-4 per passage from | P > 1e-6 per passage from "
+          "| P > 1e-4 per km from |\n|---|---|---|---|")  # fmt: skip
+    for quality, g in cross.groupby("quality", sort=False):
+        speeds = table.loc[table["quality"] == quality, "speed_kmh"]
+        words = " | ".join(describe(r, speeds) for r in g.itertuples())
+        print(f"| {quality} | {words} |")
+    return table
+
+
+def order(column: pd.Series) -> pd.Series:
+    """Qualities in QUALITIES' order, speeds ascending."""
+    if column.name == "quality":
+        return column.map(list(QUALITIES).index)
+    return column
+
+
+def main(argv: list[str]) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=Path, default=HERE / "runs")
+    parser.add_argument("--out", type=Path, default=HERE, help="where the tables go")
+    parser.add_argument("--n", type=int, default=500, help="subset simulation's N per level")
+    parser.add_argument("--limit", type=float, default=LIMIT, help="of the unloading rate")
+    parser.add_argument("--levels", type=int, default=7, help="rare_event.max_levels")
+    parser.add_argument("--qualities", default=",".join(QUALITIES))
+    parser.add_argument("--speeds", default=",".join(map(str, SPEEDS)), help="km/h")
+    parser.add_argument("--report", action="store_true", help="only write the tables")
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    args, extra = parser.parse_known_args(argv)
+    if not args.report:
+        rows = []
+        speeds = sorted((float(s) for s in args.speeds.split(",")), reverse=True)
+        for quality in args.qualities.split(","):
+            if quality not in QUALITIES:
+                sys.exit(f"--qualities: {quality!r} is not one of {', '.join(QUALITIES)}")
+            for speed in speeds:
+                row = run_one(quality, speed, args, extra)
+                rows.append({"quality": quality, "speed_kmh": speed, **row})
+                if row["ci_high"] < min(TARGETS):
+                    break  # slower speeds have lower P still
+        args.runs.mkdir(parents=True, exist_ok=True)
+        pd.DataFrame(rows).to_csv(args.runs / "probability.csv", index=False)
+    report(args)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

@@ -8,7 +8,7 @@ from omegaconf import OmegaConf
 import tmem
 from tmem.errors import ConfigError, TmemError
 from tmem.scenario import Scenario
-from tmem.sobol import OUTPUTS, SAMPLE_KEY, Design, apply, design, indices
+from tmem.sobol import SAMPLE_KEY, Design, apply, design, indices, outputs
 
 SOBOL = ["+study=sobol"]
 
@@ -20,7 +20,7 @@ def test_indices_match_closed_form_of_an_interacting_function():
     x = d.samples()
     y = x[:, 0] + x[:, 1] + x[:, 0] * x[:, 1]
     per_sample = pd.DataFrame({"sample": np.arange(d.n_samples), "n": 1})
-    for name in OUTPUTS:
+    for name in d.outputs:
         per_sample[name], per_sample[f"{name}/se"] = y, 0.0
     idx = indices(per_sample.sample(frac=1.0, random_state=0), d, 0.95)  # any row order
     got = idx[idx["output"] == "rail_displacement_max"].set_index("parameter")
@@ -76,6 +76,11 @@ def test_a_sample_sets_its_parameters_and_nothing_else():
         ("+sensitivity.parameters={seed:[1.0,2.0]}", "sensitivity.parameters.seed", "real number"),
         ("+sensitivity.parameters={hydra.job.num:[1.0,2.0]}",
          "sensitivity.parameters.hydra.job.num", "real number"),
+        ("sensitivity.outputs=[rail_displacement]", "sensitivity.outputs",
+         "rail_displacement unknown; each must be one of rail_displacement_max"),
+        ("sensitivity.outputs=[]", "sensitivity.outputs", "each once"),
+        ("sensitivity.outputs=[unloading_rate,unloading_rate]", "sensitivity.outputs",
+         "each once"),
     ],
 )  # fmt: skip
 def test_bad_designs_name_the_key(override, key, says):
@@ -96,3 +101,32 @@ def test_a_parameter_set_to_null_is_not_varied():
     d = design(tmem.load_config([*SOBOL, over]))
     assert d.keys == ("track.pad.k", "track.mortar.k", "track.subgrade.k", "track.subgrade.c")
     assert d.n_samples == 64 * 6
+
+
+def test_the_speed_can_be_a_parameter_and_any_metric_an_output():
+    """The speed study's design (experiments/sensitivity_speed): a sample sets the speed,
+    and the analysis reads the outputs the design names, in its order."""
+    over = ["+sensitivity.parameters.speed_kmh=[160.0,400.0]",
+            "sensitivity.outputs=[unloading_rate,subgrade_stress_max]"]  # fmt: skip
+    cfg = tmem.load_config([*SOBOL, *over, f"{SAMPLE_KEY}=3"])
+    d = design(cfg)
+    assert d.keys[-1] == "speed_kmh" and d.n_samples == 64 * 9
+    assert d.outputs == ("unloading_rate", "subgrade_stress_max")
+    sc = Scenario.from_config(cfg)
+    assert sc.config["speed_kmh"] == d.samples()[3, -1]
+    table = pd.DataFrame({SAMPLE_KEY: [1, 0], "n": 4})
+    for k, name in enumerate(d.outputs):
+        table[f"{name}/mean"] = [k + 1.0, k + 2.0]
+        table[f"{name}/ci_low"], table[f"{name}/ci_high"] = (
+            table[f"{name}/mean"] - 1,
+            table[f"{name}/mean"] + 1,
+        )
+    per_sample = outputs(table, d, 0.95)
+    names = ["unloading_rate", "subgrade_stress_max"]
+    assert list(per_sample.columns) == [
+        "sample",
+        "n",
+        *(f"{m}{s}" for m in names for s in ("", "/se")),
+    ]
+    assert per_sample["subgrade_stress_max"].tolist() == [3.0, 2.0]  # sorted by sample
+    assert per_sample["unloading_rate/se"].iloc[0] == pytest.approx(1 / 1.959964)

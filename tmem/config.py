@@ -165,9 +165,11 @@ class StatisticsConfig:
 @dataclass
 class SensitivityConfig:
     """A Sobol sensitivity study (:mod:`tmem.sobol`): ``parameters`` maps config keys to
-    ``[low, high]`` (null: not varied); ``sample`` is the design row a job runs."""
+    ``[low, high]`` (null: not varied); ``outputs`` are the metrics analysed; ``sample``
+    is the design row a job runs."""
 
     parameters: dict[str, list[float] | None] = MISSING
+    outputs: list[str] = MISSING
     n_base: int = MISSING
     sample: int = MISSING
 

@@ -279,6 +279,11 @@ class Scenario:
             rare_event=RareEvent.from_config(cfg, model, irr),
         )
         scenario.profiles(scenario.seed, [])  # the irregularity covers the run
+        if scenario.outputs.design is not None:
+            names = metric_names(model.n_wheels, model.n_cars)
+            # the reduction rate of the summary (thesis Eq. 7.1, from the means)
+            names += ["wheel_load_reduction_rate"] if model.n_wheels else []
+            sobol.check_outputs(scenario.outputs.design, names)
         return scenario
 
     @property

@@ -5,9 +5,9 @@ A sensitivity study is a sweep over ``sensitivity.sample = 0 .. N (D + 2) - 1``:
 study's ``seed``) of ``D`` parameters (``sensitivity.parameters``: config key ->
 ``[low, high]``, uniform; a key set to null is not varied) with ``N =
 sensitivity.n_base`` base samples, and it runs ``n_realisations`` realisations at those
-parameter values. :func:`apply` writes the
-sample's values into the config before the scenario is built (the sample wins over any
-other value of those keys).
+parameter values. :func:`apply` writes the sample's values into the config before the
+scenario is built (the sample wins over any other value of those keys). The indices are
+those of each of ``sensitivity.outputs``.
 
 The irregularity's Monte Carlo noise is handled by common random numbers: realisation
 ``i`` has the same profile at every sample (``crn=true``), so a sample's output, the mean
@@ -31,12 +31,9 @@ from scipy.stats import norm
 
 from tmem.errors import ConfigError, TmemError
 
-#: The outputs analysed: metric (the mean over a sample's realisations) -> display label.
-OUTPUTS = {
-    "rail_displacement_max": "max rail displacement",
-    "contact_force_max": "max contact force",
-    "wheel_load_reduction_rate": "wheel-load reduction rate",
-}
+#: The outputs analysed where a design names none: metrics, the mean of each over a
+#: sample's realisations (the reduction rate: thesis Eq. 7.1 from the means).
+OUTPUTS = ("rail_displacement_max", "contact_force_max", "wheel_load_reduction_rate")
 #: The swept coordinate of a sensitivity study.
 SAMPLE_KEY = "sensitivity.sample"
 #: Bootstrap resamples of SALib's index intervals.
@@ -46,12 +43,14 @@ RESAMPLES = 1000
 @dataclass(frozen=True)
 class Design:
     """A Saltelli design: ``keys`` (config keys), their uniform ``bounds`` (SI), ``n_base``
-    base samples, scrambled under ``seed``; ``n_base (D + 2)`` samples in all."""
+    base samples, scrambled under ``seed``; ``n_base (D + 2)`` samples in all; the
+    ``outputs`` (metrics) whose indices the study reports."""
 
     keys: tuple[str, ...]
     bounds: tuple[tuple[float, float], ...]
     n_base: int
     seed: int
+    outputs: tuple[str, ...] = OUTPUTS
 
     @property
     def problem(self) -> dict:
@@ -93,13 +92,24 @@ def design(cfg: DictConfig) -> Design | None:
         if not (isinstance(bound, list) and len(bound) == 2 and bound[0] < bound[1]):
             raise ConfigError(where, bound, "must be [low, high] with low < high")
         bounds.append((float(bound[0]), float(bound[1])))
-    out = Design(tuple(params), tuple(bounds), int(n_base), int(cfg.seed))
+    outputs = tuple(sens.outputs)
+    if not outputs or len(set(outputs)) < len(outputs):
+        raise ConfigError("sensitivity.outputs", list(outputs), "must name metrics, each once")
+    out = Design(tuple(params), tuple(bounds), int(n_base), int(cfg.seed), outputs)
     if not 0 <= sens.sample < out.n_samples:
         raise ConfigError(
             SAMPLE_KEY, sens.sample,
             f"must be in 0..{out.n_samples - 1} (n_base (D + 2) = {n_base} x {len(params) + 2})",
         )  # fmt: skip
     return out
+
+
+def check_outputs(d: Design, names) -> None:
+    """Refuse an output that is not one of the study's metric ``names``."""
+    unknown = [o for o in d.outputs if o not in names]
+    if unknown:
+        valid = f"{', '.join(unknown)} unknown; each must be one of {', '.join(names)}"
+        raise ConfigError("sensitivity.outputs", list(d.outputs), valid)
 
 
 def apply(cfg: DictConfig) -> DictConfig:
@@ -115,13 +125,13 @@ def apply(cfg: DictConfig) -> DictConfig:
     return out
 
 
-def outputs(table: pd.DataFrame, confidence: float) -> pd.DataFrame:
-    """Per sample (rows of a sweep table, any order): each analysed output over the
+def outputs(table: pd.DataFrame, d: Design, confidence: float) -> pd.DataFrame:
+    """Per sample (rows of a sweep table, any order): each of ``d.outputs`` over the
     sample's realisations and its standard error ``<output>/se``, the half-width of its
     interval over the normal quantile (for the reduction rate, the bootstrap interval)."""
     z = norm.ppf(0.5 + confidence / 2)
     cols = {"sample": table[SAMPLE_KEY].astype(int), "n": table["n"]}
-    for name in OUTPUTS:
+    for name in d.outputs:
         cols[name] = table[f"{name}/mean"]
         cols[f"{name}/se"] = (table[f"{name}/ci_high"] - table[f"{name}/ci_low"]) / (2 * z)
     return pd.DataFrame(cols).sort_values("sample", ignore_index=True)
@@ -142,7 +152,7 @@ def indices(per_sample: pd.DataFrame, d: Design, confidence: float) -> pd.DataFr
     per_sample = per_sample.sort_values("sample")  # SALib reads Y in design order
     # The bootstrap is seeded from the study's seed (+ 1: SALib takes a seed of 0 for none).
     rows = []
-    for name in OUTPUTS:
+    for name in d.outputs:
         y = per_sample[name].to_numpy(dtype=float)
         si = sobol.analyze(d.problem, y, calc_second_order=False, num_resamples=RESAMPLES,
                            conf_level=confidence, seed=d.seed + 1)  # fmt: skip

@@ -44,6 +44,11 @@ RESUME_FREE = ("hydra", "statistics", "frames", "solver.threads", "solver.diagon
 LATER_KEYS = {
     "first_realisation": 0,
     "sensitivity": None,
+    "sensitivity.outputs": [
+        "rail_displacement_max",
+        "contact_force_max",
+        "wheel_load_reduction_rate",
+    ],  # fmt: skip
     "rare_event": None,
     "irregularity.amplitudes": "fixed",
     "track.mortar.width": 1.275,

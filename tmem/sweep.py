@@ -91,7 +91,7 @@ def write_sweep(sweep_dir, rebuild: bool = False) -> pd.DataFrame:
 def write_sensitivity(sweep_dir: Path, table: pd.DataFrame, design, confidence: float) -> None:
     """``samples.csv`` (each sample's parameters and outputs), ``sensitivity.csv`` (the
     Sobol indices) and the sensitivity report of a sweep over a design's samples."""
-    per_sample = sobol.outputs(table, confidence)
+    per_sample = sobol.outputs(table, design, confidence)
     values = pd.DataFrame(design.samples()[per_sample["sample"]], columns=list(design.keys))
     samples = pd.concat([per_sample[["sample"]], values, per_sample.drop(columns="sample")], axis=1)
     idx = sobol.indices(per_sample, design, confidence)

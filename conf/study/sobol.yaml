@@ -9,6 +9,10 @@ sensitivity:
     track.mortar.c: [40e3, 120e3]      # c2, N s/m^2
     track.subgrade.k: [20e6, 100e6]    # k3, N/m^2
     track.subgrade.c: [50e3, 130e3]    # c3, N s/m^2
+  outputs:                # metrics analysed: the mean of each over a sample's realisations
+    - rail_displacement_max          # (wheel_load_reduction_rate: thesis Eq. 7.1 from the means)
+    - contact_force_max
+    - wheel_load_reduction_rate
   n_base: 64              # N, a power of two: N (D + 2) = 512 samples
   sample: 0               # the design row of a job (the command sweeps 0 .. N (D + 2) - 1)
 n_realisations: 16        # R: realisations per sample, the same profiles at every sample

@@ -1,0 +1,201 @@
+"""Spectra: the chapter-7 default point under every spectrum the platform has, both
+amplitude models, and the FRA class a Chinese percentile corresponds to.
+
+Each spectrum (``SPECTRA``) with fixed (the thesis's) and Gaussian (SPEC 6) amplitudes is
+a study of the default scenario (CRH3 on CRTS II at 200 km/h, 150 m after a 20 m lead-in),
+run in this process (the engine is built once) into its own directory under ``runs/``
+beside this file (not in git; resumable batch by batch: rerun the command). Then it
+writes here ``spectra.csv`` (mean and 95 % interval of each metric per spectrum and
+amplitude model), ``equivalent_class.csv`` (per Chinese percentile, the FRA class of the
+same mean rail displacement or unloading rate, interpolated between classes 4, 5 and 6,
+with the interval that the two means' intervals give) and ``spectra.png``.
+
+    python experiments/spectra/run.py                  # 1,000 realisations per spectrum
+    python experiments/spectra/run.py --analyse        # the tables of finished runs
+    python experiments/spectra/run.py --n 4 --runs /tmp/sp/runs --out /tmp/sp \\
+        simulation.travel=2                            # a look
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+import tmem  # noqa: E402
+from tmem.grid import grid_point  # noqa: E402
+from tmem.metrics import HEADLINE  # noqa: E402
+from tmem.scenario import Scenario  # noqa: E402
+from tmem.study import run_study  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+PERCENTILES = (10, 25, 50, 63.2, 75, 90)  # of the Chinese spectrum, %
+FRA_CLASSES = (4, 5, 6)
+#: spectrum -> its irregularity overrides
+SPECTRA = {
+    "german_low": ["irregularity=german_low"],
+    "german_high": ["irregularity=german_high"],
+    **{f"chinese_{p:g}": ["irregularity=chinese", f"irregularity.percentile={p:g}"]
+       for p in PERCENTILES},
+    **{f"fra_{c}": ["irregularity=fra", f"irregularity.track_class={c}"] for c in FRA_CLASSES},
+}  # fmt: skip
+AMPLITUDES = ("fixed", "gaussian")
+#: The table's metrics; the equivalence goes by the first two.
+METRICS = ("rail_displacement_max", "unloading_rate", "contact_force_max",
+           "wheel_load_reduction_rate", "carbody_acc_max", "subgrade_stress_max")  # fmt: skip
+
+
+def display(metric: str) -> tuple[float, str]:
+    """Display scale and label of a metric (the reduction rate is a ratio)."""
+    scale, unit = HEADLINE.get(metric, (1.0, "-"))
+    return scale, metric if unit == "-" else f"{metric} ({unit})"
+
+
+def points(spectra) -> dict[str, list[str]]:
+    return {f"{s}_{a}": [*SPECTRA[s], f"irregularity.amplitudes={a}"]
+            for a in AMPLITUDES for s in spectra}  # fmt: skip
+
+
+def run(args, extra: list[str]) -> None:
+    common = [f"n_realisations={args.n}", "record=[]", "frames=0", *extra]
+    for name, over in points(args.spectra.split(",")).items():
+        print(f"== {name}", flush=True)
+        cfg = tmem.load_config([*over, *common])
+        run_study(Scenario.from_config(cfg), args.runs / name, grid_point(over, cfg))
+
+
+def table(runs: Path) -> pd.DataFrame:
+    """One row per spectrum, amplitude model and metric: n, mean, interval."""
+    rows = []
+    for s in SPECTRA:
+        for a in AMPLITUDES:
+            path = runs / f"{s}_{a}" / "summary.parquet"
+            if not path.exists():
+                continue
+            summary = pd.read_parquet(path).set_index("metric")
+            for m in METRICS:
+                r = summary.loc[m]
+                rows.append({"spectrum": s, "amplitudes": a, "metric": m, "n": int(r["n"]),
+                             "mean": r["mean"], "ci_low": r["ci_low"],
+                             "ci_high": r["ci_high"]})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def equivalent_class(value: float, classes, values) -> float:
+    """The FRA class (a real number) whose mean is ``value``, by linear interpolation
+    between the classes' means (falling with the class); ``< 4`` or ``> 6`` outside
+    them is returned as the nearest end -/+ inf."""
+    classes, values = np.asarray(classes, float), np.asarray(values, float)
+    if np.any(np.diff(values) >= 0):
+        return np.nan  # the classes' means do not fall with the class
+    if value >= values[0]:
+        return -np.inf if value > values[0] else classes[0]
+    if value <= values[-1]:
+        return np.inf if value < values[-1] else classes[-1]
+    return float(np.interp(-value, -values, classes))
+
+
+def equivalents(t: pd.DataFrame) -> pd.DataFrame:
+    """Per Chinese percentile, amplitude model and metric: the equivalent FRA class and
+    its interval (the percentile's interval against the classes' means, and the classes'
+    intervals against its mean)."""
+    rows = []
+    for (a, m), g in t.groupby(["amplitudes", "metric"]):
+        if m not in METRICS[:2]:
+            continue
+        g = g.set_index("spectrum")
+        fra = g.loc[[f"fra_{c}" for c in FRA_CLASSES if f"fra_{c}" in g.index]]
+        if len(fra) < 2:
+            continue
+        classes = [int(s.split("_")[1]) for s in fra.index]
+        for p in PERCENTILES:
+            if f"chinese_{p:g}" not in g.index:
+                continue
+            c = g.loc[f"chinese_{p:g}"]
+            ends = [equivalent_class(c["ci_high"], classes, fra["mean"]),
+                    equivalent_class(c["ci_low"], classes, fra["mean"]),
+                    equivalent_class(c["mean"], classes, fra["ci_low"]),
+                    equivalent_class(c["mean"], classes, fra["ci_high"])]  # fmt: skip
+            rows.append({"amplitudes": a, "metric": m, "percentile": p,
+                         "fra_class": equivalent_class(c["mean"], classes, fra["mean"]),
+                         "low": min(ends), "high": max(ends)})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def figure(t: pd.DataFrame, path: Path) -> None:
+    names = [s for s in SPECTRA if s in set(t["spectrum"])]
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), layout="constrained")
+    x = np.arange(len(names))
+    for ax, m in zip(axes, METRICS[:2]):
+        scale, label = display(m)
+        for shift, a, colour in ((-0.15, "fixed", "tab:blue"), (0.15, "gaussian", "tab:red")):
+            g = t[(t["metric"] == m) & (t["amplitudes"] == a)].set_index("spectrum")
+            g = g.reindex(names)
+            err = [scale * (g["mean"] - g["ci_low"]), scale * (g["ci_high"] - g["mean"])]
+            ax.errorbar(x + shift, scale * g["mean"], yerr=err, fmt="o", ms=4, capsize=3,
+                        color=colour, label=f"{a} amplitudes")  # fmt: skip
+        ax.set_xticks(x, [n.replace("_", " ") for n in names], rotation=45, ha="right")
+        ax.set_ylabel(label.replace("_", " "))
+        ax.grid(True, axis="y", alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle("the default point (200 km/h, CRTS II) under each spectrum: mean, 95 % interval")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def cell(r, scale: float) -> str:
+    return f"{scale * r['mean']:.4g} [{scale * r['ci_low']:.4g}, {scale * r['ci_high']:.4g}]"
+
+
+def analyse(runs: Path, out: Path) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    t = table(runs)
+    if t.empty:
+        sys.exit(f"{runs}: no finished spectra; run the study first")
+    eq = equivalents(t)
+    t.to_csv(out / "spectra.csv", index=False)
+    eq.to_csv(out / "equivalent_class.csv", index=False)
+    figure(t, out / "spectra.png")
+    print("| spectrum | amplitudes | n | " + " | ".join(display(m)[1] for m in METRICS) + " |")
+    print("|---|---|---|" + "---|" * len(METRICS))
+    for (s, a), g in t.groupby(["spectrum", "amplitudes"], sort=False):
+        g = g.set_index("metric")
+        cells = [cell(g.loc[m], display(m)[0]) for m in METRICS]
+        print(f"| {s} | {a} | {int(g['n'].min())} | " + " | ".join(cells) + " |")
+    if not eq.empty:
+        print("\n| Chinese percentile | amplitudes | FRA class by rail displacement "
+              "| by unloading rate |\n|---|---|---|---|")  # fmt: skip
+        for (p, a), g in eq.groupby(["percentile", "amplitudes"]):
+            g = g.set_index("metric")
+            words = [f"{r.fra_class:.2f} [{r.low:.2f}, {r.high:.2f}]"
+                     for r in (g.loc[m] for m in METRICS[:2])]  # fmt: skip
+            print(f"| {p:g} | {a} | " + " | ".join(words) + " |")
+
+
+def main(argv: list[str]) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=Path, default=HERE / "runs")
+    parser.add_argument("--out", type=Path, default=HERE, help="where the tables go")
+    parser.add_argument("--n", type=int, default=1000, help="realisations per spectrum")
+    parser.add_argument("--spectra", default=",".join(SPECTRA))
+    parser.add_argument("--analyse", action="store_true", help="only write the tables")
+    args, extra = parser.parse_known_args(argv)
+    unknown = set(args.spectra.split(",")) - set(SPECTRA)
+    if unknown:
+        sys.exit(
+            f"--spectra: {', '.join(sorted(unknown))}: each must be one of {', '.join(SPECTRA)}"
+        )
+    if not args.analyse:
+        run(args, extra)
+    analyse(args.runs, args.out)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

@@ -34,6 +34,7 @@ import tmem  # noqa: E402
 from tmem.errors import ConfigError  # noqa: E402
 from tmem.rare_event import run_rare_event  # noqa: E402
 from tmem.scenario import Scenario  # noqa: E402
+from tmem.store import read_config, without  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 #: Track quality -> its irregularity overrides: Gaussian amplitudes (SPEC 6), and the
@@ -85,6 +86,18 @@ def run_one(quality: str, speed: float, args, extra: list[str]) -> dict:
     before = float(spent.read_text()) if spent.exists() else 0.0
     print(f"== {quality} at {speed:g} km/h: {run_dir}", flush=True)
     scenario = Scenario.from_config(tmem.load_config(overrides(quality, speed, args, extra)))
+    done = run_dir / "rare_event.csv"
+    if (
+        spent.exists()
+        and done.exists()
+        and read_config(run_dir) == without(scenario.config, ("hydra",))
+    ):
+        table = pd.read_csv(done)  # finished with this config: nothing to compute or write
+        return {
+            **answer(table),
+            "evaluations": int(table["evaluations"].iloc[-1]),
+            "seconds": before,
+        }
     try:
         table = run_rare_event(scenario, run_dir, progress=not args.quiet)
     except ConfigError as err:  # the limit below level 0's median: P >= 0.5
@@ -93,12 +106,20 @@ def run_one(quality: str, speed: float, args, extra: list[str]) -> dict:
         print(f"   {err}", flush=True)
         row = {"P": 0.5, "cov": np.nan, "ci_low": 0.5, "ci_high": 1.0, "reached": True}
         return {**row, "evaluations": args.n, "seconds": time.monotonic() - start}
-    seconds = before + time.monotonic() - start
-    spent.write_text(f"{seconds:.1f}\n")
+    seconds = round(before + time.monotonic() - start, 1)
+    spent.write_text(f"{seconds}\n")
     row = answer(table)
     print(f"   P = {row['P']:.3g} [{row['ci_low']:.3g}, {row['ci_high']:.3g}] in {seconds:.0f} s",
           flush=True)  # fmt: skip
     return {**row, "evaluations": int(table["evaluations"].iloc[-1]), "seconds": seconds}
+
+
+def bracket(values, target: float) -> int:
+    """``i`` where ``values[i] < target <= values[i + 1]`` for the last time (``values``
+    rising with speed, ascending; NaN counts as below); -1 where the first is already at
+    or above it, ``len(values) - 1`` where the last is below it."""
+    below = np.flatnonzero(~(np.asarray(values, float) >= target))
+    return int(below[-1]) if len(below) else -1
 
 
 def crossing(speeds, values, target: float) -> float:
@@ -107,10 +128,9 @@ def crossing(speeds, values, target: float) -> float:
     where the lowest speed is already at or above it, ``+inf`` where the highest is
     below it, NaN where a neighbour has no value."""
     speeds, values = np.asarray(speeds, float), np.asarray(values, float)
-    below = np.flatnonzero(~(values >= target))  # NaN counts as below: checked next
-    if not len(below):
+    i = bracket(values, target)
+    if i < 0:
         return -np.inf
-    i = below[-1]
     if i == len(values) - 1:
         return np.inf
     lo, hi = values[i], values[i + 1]
@@ -120,6 +140,21 @@ def crossing(speeds, values, target: float) -> float:
         return speeds[i + 1]
     f = (np.log(target) - np.log(lo)) / (np.log(hi) - np.log(lo))
     return speeds[i] + f * (speeds[i + 1] - speeds[i])
+
+
+def refinements(rows: pd.DataFrame, gap: float) -> list[float]:
+    """Speeds halfway between the two computed speeds around each target's crossing (of
+    P, or of its bound where the limit was beyond the levels), where those are more than
+    ``gap`` km/h apart."""
+    g = rows.sort_values("speed_kmh")
+    v = g["speed_kmh"].to_numpy(float)
+    curve = np.where(g["reached"], g["P"], g["ci_high"])
+    out = set()
+    for target in (*TARGETS, TARGETS[0] / PER_KM):
+        i = bracket(curve, target)
+        if 0 <= i < len(v) - 1 and v[i + 1] - v[i] > gap:
+            out.add((v[i] + v[i + 1]) / 2)
+    return sorted(out, reverse=True)
 
 
 def crossings(table: pd.DataFrame) -> pd.DataFrame:
@@ -215,6 +250,8 @@ def main(argv: list[str]) -> None:
     parser.add_argument("--levels", type=int, default=7, help="rare_event.max_levels")
     parser.add_argument("--qualities", default=",".join(QUALITIES))
     parser.add_argument("--speeds", default=",".join(map(str, SPEEDS)), help="km/h")
+    parser.add_argument("--refine", type=int, default=1, help="rounds of halving brackets")
+    parser.add_argument("--gap", type=float, default=10.0, help="km/h: brackets left as they are")
     parser.add_argument("--report", action="store_true", help="only write the tables")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     args, extra = parser.parse_known_args(argv)
@@ -224,11 +261,17 @@ def main(argv: list[str]) -> None:
         for quality in args.qualities.split(","):
             if quality not in QUALITIES:
                 sys.exit(f"--qualities: {quality!r} is not one of {', '.join(QUALITIES)}")
+            mine = []
             for speed in speeds:
-                row = run_one(quality, speed, args, extra)
-                rows.append({"quality": quality, "speed_kmh": speed, **row})
-                if row["ci_high"] < min(TARGETS):
+                mine.append({"quality": quality, "speed_kmh": speed,
+                             **run_one(quality, speed, args, extra)})  # fmt: skip
+                if mine[-1]["ci_high"] < min(TARGETS):
                     break  # slower speeds have lower P still
+            for _ in range(args.refine):
+                for speed in refinements(pd.DataFrame(mine), args.gap):
+                    mine.append({"quality": quality, "speed_kmh": speed,
+                                 **run_one(quality, speed, args, extra)})  # fmt: skip
+            rows += mine
         args.runs.mkdir(parents=True, exist_ok=True)
         pd.DataFrame(rows).to_csv(args.runs / "probability.csv", index=False)
     report(args)

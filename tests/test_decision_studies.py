@@ -1,0 +1,134 @@
+"""The decision studies (permissible speed, the ranking at speed, the spectra): their
+analysis against exact answers, and each command end to end with tiny settings."""
+
+import importlib.util
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from shapes import TINY
+
+from tmem.sobol import Design
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def study(name: str):
+    """``experiments/<name>/run.py`` as a module."""
+    spec = importlib.util.spec_from_file_location(
+        f"{name}_run", ROOT / "experiments" / name / "run.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def command(name: str, tmp_path: Path, *args: str) -> subprocess.CompletedProcess:
+    run = [sys.executable, str(ROOT / "experiments" / name / "run.py"), "--runs",
+           str(tmp_path / "runs"), "--out", str(tmp_path), *args, *TINY]  # fmt: skip
+    proc = subprocess.run(run, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    return proc
+
+
+# -- permissible speed ---------------------------------------------------------------------
+def test_crossing_interpolates_log_p_and_brackets_a_bound():
+    ps = study("permissible_speed")
+    v = [300.0, 325.0, 350.0]
+    # P = 1e-6, 1e-4, 1e-2: log-linear, so 1e-5 is crossed halfway between 300 and 325.
+    assert ps.crossing(v, [1e-6, 1e-4, 1e-2], 1e-5) == pytest.approx(312.5, abs=1e-9)
+    assert ps.crossing(v, [1e-6, 1e-4, 1e-2], 1e-4) == pytest.approx(325.0, abs=1e-9)
+    assert ps.crossing(v, [1e-6, 1e-4, 1e-2], 1e-7) == -np.inf  # below the range
+    assert ps.crossing(v, [1e-6, 1e-4, 1e-2], 0.1) == np.inf  # above it
+    # A bound (no estimate) beside the target: no interpolated speed, ...
+    assert np.isnan(ps.crossing(v, [np.nan, 1e-4, 1e-2], 1e-5))
+    # ... and a lower interval end of 0 puts the upper end of the speed's interval at the
+    # computed speed above.
+    assert ps.crossing(v, [0.0, 1e-4, 1e-2], 1e-5) == 325.0
+    rows = pd.DataFrame(
+        {
+            "speed_kmh": [400.0, 375.0, 350.0],
+            "P": [1e-3, 1e-5, np.nan],
+            "ci_high": [2e-3, 3e-5, 4e-7],
+            "reached": [True, True, False],
+        }
+    )
+    # 1e-4 and 2e-6 (1e-4 per km) lie between 375 and 400, 1e-6 between 350 and 375.
+    assert ps.refinements(rows, gap=10.0) == [387.5, 362.5]
+    assert ps.refinements(rows, gap=30.0) == []
+
+
+def test_permissible_speed_command_runs_and_resumes(tmp_path):
+    """One quality, two speeds, 20 passages a level on a 2 m window (where the rate is
+    high: the limit is 0.95), the tables and the figure; the same command again finds
+    every run finished and computes nothing."""
+    args = ("--n", "20", "--levels", "2", "--limit", "0.95", "--speeds", "200,250",
+            "--qualities", "chinese_63.2", "--refine", "0", "--quiet")  # fmt: skip
+    command("permissible_speed", tmp_path, *args)
+    table = pd.read_csv(tmp_path / "probability.csv")
+    assert table["speed_kmh"].tolist() == [200.0, 250.0]
+    assert ((table["ci_low"] <= table["P"]) & (table["P"] <= table["ci_high"])).all()
+    cross = pd.read_csv(tmp_path / "crossings.csv")
+    assert len(cross) == 3 and set(cross["per"]) == {"passage", "km"}
+    assert (tmp_path / "permissible_speed.png").stat().st_size > 0
+    again = command("permissible_speed", tmp_path, *args)
+    assert "level 0" not in again.stderr
+    assert pd.read_csv(tmp_path / "probability.csv").equals(table)
+
+
+# -- the ranking at speed ------------------------------------------------------------------
+def test_interactions_match_closed_form():
+    """Y = x1 + x2 + x1 x2 (+ 0 x3) on [-1, 1]: ST - S1 = 1/7 for x1 and x2, 0 for x3
+    (tests/test_sobol.py has S1 and ST); the joint bootstrap's interval holds it."""
+    ss = study("sensitivity_speed")
+    d = Design(("a", "b", "c"), ((-1.0, 1.0),) * 3, n_base=1024, seed=3)
+    x = d.samples()
+    y = x[:, 0] + x[:, 1] + x[:, 0] * x[:, 1]
+    samples = pd.DataFrame({"sample": np.arange(d.n_samples), **{m: y for m in ss.OUTPUTS}})
+    ss.PARAMETERS.update({k: (k, (-1.0, 1.0)) for k in "abc"})
+    got = ss.interactions(samples, list("abc"), 0.95, seed=1)
+    got = got[got["output"] == ss.OUTPUTS[0]].set_index("parameter")
+    # The estimators converge about as 1/N on the scrambled sequence: 0.01 bounds them.
+    for key, exact in zip("abc", (1 / 7, 1 / 7, 0.0)):
+        assert abs(got.loc[key, "interaction"] - exact) < 0.01
+        assert got.loc[key, "interaction_low"] <= exact <= got.loc[key, "interaction_high"]
+    s1, st = ss.saltelli_indices(y, 3)
+    assert s1 == pytest.approx(np.array([3, 3, 0]) / 7, abs=0.01)
+    assert st == pytest.approx(np.array([4, 4, 0]) / 7, abs=0.01)
+
+
+def test_sensitivity_speed_command_runs(tmp_path):
+    """k1 and the speed, N = 2 (8 samples of 2 realisations), and the one-at-a-time points
+    of k1 at both speeds; the script checks its recomputed S1 and ST against SALib's."""
+    command("sensitivity_speed", tmp_path, "--n-base", "2", "--r", "2", "--oat-n", "4",
+            "--params", "k1,V")  # fmt: skip
+    sobol = pd.read_csv(tmp_path / "sobol.csv")
+    assert len(sobol) == 2 * 4 and set(sobol["symbol"]) == {"k1", "V"}
+    assert np.allclose(sobol["interaction"], sobol["ST"] - sobol["S1"])
+    oat = pd.read_csv(tmp_path / "oat.csv")
+    assert sorted(oat["speed_kmh"].unique()) == [200, 350] and (oat["n"] == 4).all()
+    assert (oat["oat_index"] == 1.0).all()  # one parameter carries all of its change
+    for name in ("sobol.png", "oat.png", "sobol/report.md"):
+        assert (tmp_path / name).stat().st_size > 0
+
+
+# -- spectra ----------------------------------------------------------------------------------
+def test_equivalent_fra_class_interpolates_between_classes():
+    sp = study("spectra")
+    means = [3.0, 2.0, 1.0]  # classes 4, 5, 6: rougher track, larger mean
+    assert sp.equivalent_class(1.5, (4, 5, 6), means) == pytest.approx(5.5)
+    assert sp.equivalent_class(0.5, (4, 5, 6), means) == np.inf  # smoother than class 6
+    assert sp.equivalent_class(4.0, (4, 5, 6), means) == -np.inf
+    assert np.isnan(sp.equivalent_class(1.5, (4, 5, 6), [3.0, 1.0, 2.0]))
+
+
+def test_spectra_command_runs(tmp_path):
+    command("spectra", tmp_path, "--n", "4", "--spectra", "chinese_90,fra_5,fra_6")
+    table = pd.read_csv(tmp_path / "spectra.csv")
+    assert len(table) == 3 * 2 * 6 and (table["n"] == 4).all()
+    eq = pd.read_csv(tmp_path / "equivalent_class.csv")
+    assert set(eq["percentile"]) == {90} and len(eq) == 2 * 2
+    assert (tmp_path / "spectra.png").stat().st_size > 0

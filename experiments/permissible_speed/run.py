@@ -71,43 +71,45 @@ def answer(table: pd.DataFrame) -> dict:
     reached, else only its upper bound (``P`` NaN, ``ci_low`` 0)."""
     last = table.iloc[-1]
     if last["reached"]:
-        return {"P": last["probability"], "cov": last["cov"], "ci_low": last["ci_low"],
-                "ci_high": last["ci_high"], "reached": True}  # fmt: skip
-    return {"P": np.nan, "cov": np.nan, "ci_low": 0.0, "ci_high": last["ci_high"],
-            "reached": False}  # fmt: skip
+        return {"answer": "estimate", "P": last["probability"], "cov": last["cov"],
+                "ci_low": last["ci_low"], "ci_high": last["ci_high"]}  # fmt: skip
+    return {"answer": "below", "P": np.nan, "cov": np.nan, "ci_low": 0.0,
+            "ci_high": last["ci_high"]}  # fmt: skip
+
+
+#: The row of a run whose level 0 has the limit below its median: P >= 0.5.
+AT_LEAST_HALF = {"answer": "at least", "P": 0.5, "cov": np.nan, "ci_low": 0.5, "ci_high": 1.0}
 
 
 def run_one(quality: str, speed: float, args, extra: list[str]) -> dict:
     """Run (or resume) one subset study; its answer, evaluations and seconds (summed over
-    the invocations that computed it, in ``seconds.txt`` of its directory)."""
+    the invocations that computed it, in ``seconds.txt`` of its directory). A finished
+    run of the same config is read, not run again."""
     run_dir = args.runs / f"{quality}_{speed:g}"
     start = time.monotonic()
-    spent = run_dir / "seconds.txt"
+    spent, done, half = (run_dir / name for name in ("seconds.txt", "rare_event.csv", "half.txt"))
     before = float(spent.read_text()) if spent.exists() else 0.0
     print(f"== {quality} at {speed:g} km/h: {run_dir}", flush=True)
     scenario = Scenario.from_config(tmem.load_config(overrides(quality, speed, args, extra)))
-    done = run_dir / "rare_event.csv"
-    if (
-        spent.exists()
-        and done.exists()
-        and read_config(run_dir) == without(scenario.config, ("hydra",))
-    ):
-        table = pd.read_csv(done)  # finished with this config: nothing to compute or write
-        return {
-            **answer(table),
-            "evaluations": int(table["evaluations"].iloc[-1]),
-            "seconds": before,
-        }
+    if spent.exists() and read_config(run_dir) == without(scenario.config, ("hydra",)):
+        if half.exists():
+            return {**AT_LEAST_HALF, "evaluations": args.n, "seconds": before}
+        if done.exists():
+            table = pd.read_csv(done)
+            return {**answer(table), "evaluations": int(table["evaluations"].iloc[-1]),
+                    "seconds": before}  # fmt: skip
     try:
         table = run_rare_event(scenario, run_dir, progress=not args.quiet)
-    except ConfigError as err:  # the limit below level 0's median: P >= 0.5
+    except ConfigError as err:  # the limit below level 0's median
         if err.key != "rare_event.threshold":
             raise
         print(f"   {err}", flush=True)
-        row = {"P": 0.5, "cov": np.nan, "ci_low": 0.5, "ci_high": 1.0, "reached": True}
-        return {**row, "evaluations": args.n, "seconds": time.monotonic() - start}
+        half.write_text(f"{err}\n")
+        table = None
     seconds = round(before + time.monotonic() - start, 1)
     spent.write_text(f"{seconds}\n")
+    if table is None:
+        return {**AT_LEAST_HALF, "evaluations": args.n, "seconds": seconds}
     row = answer(table)
     print(f"   P = {row['P']:.3g} [{row['ci_low']:.3g}, {row['ci_high']:.3g}] in {seconds:.0f} s",
           flush=True)  # fmt: skip
@@ -148,7 +150,7 @@ def refinements(rows: pd.DataFrame, gap: float) -> list[float]:
     ``gap`` km/h apart."""
     g = rows.sort_values("speed_kmh")
     v = g["speed_kmh"].to_numpy(float)
-    curve = np.where(g["reached"], g["P"], g["ci_high"])
+    curve = np.where(g["answer"] == "below", g["ci_high"], g["P"])
     out = set()
     for target in (*TARGETS, TARGETS[0] / PER_KM):
         i = bracket(curve, target)
@@ -194,18 +196,21 @@ def figure(table: pd.DataFrame, path: Path) -> None:
     for k, (quality, g) in enumerate(table.groupby("quality", sort=False)):
         g = g.sort_values("speed_kmh")
         colour = f"C{k}"
-        est = g[g["reached"]]
+        est = g[g["answer"] == "estimate"]
         ax.errorbar(est["speed_kmh"], est["P"], yerr=[est["P"] - est["ci_low"],
                     est["ci_high"] - est["P"]], color=colour, marker="o", ms=4, capsize=3,
                     label=quality.replace("_", " "))  # fmt: skip
-        bound = g[~g["reached"]]
-        ax.plot(bound["speed_kmh"], bound["ci_high"], "v", color=colour, ms=6, mfc="none")
+        below, half = g[g["answer"] == "below"], g[g["answer"] == "at least"]
+        ax.plot(below["speed_kmh"], below["ci_high"], "v", color=colour, ms=6, mfc="none")
+        ax.plot(half["speed_kmh"], half["P"], "^", color=colour, ms=6, mfc="none")
     for target, style in zip(TARGETS, ("--", ":")):
         ax.axhline(target, color="k", ls=style, lw=1, label=f"target {target:.0e}")
     ax.set_yscale("log")
     ax.set_xlabel("speed (km/h)")
     ax.set_ylabel(f"P(unloading rate > {LIMIT}) per 20 m passage")
-    ax.set_title("open triangles: upper 95 % bound where the limit was beyond the levels")
+    ax.set_title(
+        "open: upper 95 % bound where the limit was beyond the levels (v), P >= 0.5 (^)", fontsize=9
+    )
     ax.legend(fontsize=8, loc="lower right")
     ax.grid(True, which="both", alpha=0.3)
     fig.tight_layout()

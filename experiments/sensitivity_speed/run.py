@@ -281,7 +281,7 @@ def main(argv: list[str]) -> None:
     parser.add_argument("--out", type=Path, default=HERE, help="where the tables go")
     parser.add_argument("--n-base", type=int, default=64, help="sensitivity.n_base")
     parser.add_argument("--r", type=int, default=8, help="realisations per Sobol sample")
-    parser.add_argument("--oat-n", type=int, default=128, help="realisations per OAT point")
+    parser.add_argument("--oat-n", type=int, default=64, help="realisations per OAT point")
     parser.add_argument("--only", choices=("sobol", "oat"), help="run one part only")
     parser.add_argument("--params", default="", help="symbols of a subset, e.g. k1,V")
     parser.add_argument("--analyse", action="store_true", help="only write the tables")

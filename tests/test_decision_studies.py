@@ -131,4 +131,6 @@ def test_spectra_command_runs(tmp_path):
     assert len(table) == 3 * 2 * 6 and (table["n"] == 4).all()
     eq = pd.read_csv(tmp_path / "equivalent_class.csv")
     assert set(eq["percentile"]) == {90} and len(eq) == 2 * 2
+    # The smooth rail's run gives the amplitude factors.
+    assert (eq["factor_low"] <= eq["factor"]).all() and (eq["factor"] <= eq["factor_high"]).all()
     assert (tmp_path / "spectra.png").stat().st_size > 0

@@ -31,6 +31,7 @@ import pandas as pd  # noqa: E402
 
 import tmem  # noqa: E402
 from tmem.grid import grid_point  # noqa: E402
+from tmem.irregularity.spectra import FRA_A  # noqa: E402
 from tmem.metrics import HEADLINE  # noqa: E402
 from tmem.scenario import Scenario  # noqa: E402
 from tmem.study import run_study  # noqa: E402
@@ -47,6 +48,10 @@ SPECTRA = {
     **{f"fra_{c}": ["irregularity=fra", f"irregularity.track_class={c}"] for c in FRA_CLASSES},
 }  # fmt: skip
 AMPLITUDES = ("fixed", "gaussian")
+SMOOTH = "smooth"  # the run of a smooth rail: what a track without irregularity gives
+#: Vertical roughness coefficients A_v of FRA classes 4-6 (cm^2 rad/m): the amplitudes
+#: scale as sqrt(A_v), the spectrum's shape is the same for every class.
+FRA_A_V = dict(zip(FRA_CLASSES, FRA_A["vertical"][3:]))
 #: The table's metrics; the equivalence goes by the first two.
 METRICS = ("rail_displacement_max", "unloading_rate", "contact_force_max",
            "wheel_load_reduction_rate", "carbody_acc_max", "subgrade_stress_max")  # fmt: skip
@@ -64,10 +69,13 @@ def points(spectra) -> dict[str, list[str]]:
 
 
 def run(args, extra: list[str]) -> None:
-    common = [f"n_realisations={args.n}", "record=[]", "frames=0", *extra]
-    for name, over in points(args.spectra.split(",")).items():
+    """Every point, and the smooth rail (its realisations all alike: two of them)."""
+    common = ["record=[]", "frames=0", *extra]
+    todo = {**points(args.spectra.split(",")), SMOOTH: ["irregularity=none"]}
+    for name, over in todo.items():
         print(f"== {name}", flush=True)
-        cfg = tmem.load_config([*over, *common])
+        n = 2 if name == SMOOTH else args.n
+        cfg = tmem.load_config([*over, f"n_realisations={n}", *common])
         run_study(Scenario.from_config(cfg), args.runs / name, grid_point(over, cfg))
 
 
@@ -102,10 +110,22 @@ def equivalent_class(value: float, classes, values) -> float:
     return float(np.interp(-value, -values, classes))
 
 
-def equivalents(t: pd.DataFrame) -> pd.DataFrame:
+def smooth_values(runs: Path) -> dict:
+    """metric -> its value on a smooth rail (NaN where that run is missing)."""
+    path = runs / SMOOTH / "summary.parquet"
+    if not path.exists():
+        return {m: np.nan for m in METRICS}
+    return pd.read_parquet(path).set_index("metric")["mean"].to_dict()
+
+
+def equivalents(t: pd.DataFrame, smooth: dict) -> pd.DataFrame:
     """Per Chinese percentile, amplitude model and metric: the equivalent FRA class and
     its interval (the percentile's interval against the classes' means, and the classes'
-    intervals against its mean)."""
+    intervals against its mean); and ``factor``, the amplitude of FRA class 6 scaled by
+    which the response would be the percentile's, if it grows linearly with the
+    amplitude from the smooth rail's value (``(m - m_smooth) / (m_6 - m_smooth)``, its
+    interval from the percentile's and class 6's). ``check_class_5`` is that factor for class 5,
+    whose exact amplitude ratio is ``sqrt(A_5 / A_6)`` (``exact_class_5``)."""
     rows = []
     for (a, m), g in t.groupby(["amplitudes", "metric"]):
         if m not in METRICS[:2]:
@@ -115,6 +135,12 @@ def equivalents(t: pd.DataFrame) -> pd.DataFrame:
         if len(fra) < 2:
             continue
         classes = [int(s.split("_")[1]) for s in fra.index]
+        base, six = smooth.get(m, np.nan), fra.iloc[-1]
+
+        def factor(value, top="mean", base=base, six=six):
+            return (value - base) / (six[top] - base)
+
+        check = factor(g.loc["fra_5", "mean"]) if "fra_5" in g.index else np.nan
         for p in PERCENTILES:
             if f"chinese_{p:g}" not in g.index:
                 continue
@@ -125,7 +151,11 @@ def equivalents(t: pd.DataFrame) -> pd.DataFrame:
                     equivalent_class(c["mean"], classes, fra["ci_high"])]  # fmt: skip
             rows.append({"amplitudes": a, "metric": m, "percentile": p,
                          "fra_class": equivalent_class(c["mean"], classes, fra["mean"]),
-                         "low": min(ends), "high": max(ends)})  # fmt: skip
+                         "low": min(ends), "high": max(ends), "factor": factor(c["mean"]),
+                         "factor_low": factor(c["ci_low"], "ci_high"),
+                         "factor_high": factor(c["ci_high"], "ci_low"),
+                         "check_class_5": check,
+                         "exact_class_5": np.sqrt(FRA_A_V[5] / FRA_A_V[6])})  # fmt: skip
     return pd.DataFrame(rows)
 
 
@@ -159,7 +189,7 @@ def analyse(runs: Path, out: Path) -> None:
     t = table(runs)
     if t.empty:
         sys.exit(f"{runs}: no finished spectra; run the study first")
-    eq = equivalents(t)
+    eq = equivalents(t, smooth_values(runs))
     t.to_csv(out / "spectra.csv", index=False)
     eq.to_csv(out / "equivalent_class.csv", index=False)
     figure(t, out / "spectra.png")
@@ -171,12 +201,16 @@ def analyse(runs: Path, out: Path) -> None:
         print(f"| {s} | {a} | {int(g['n'].min())} | " + " | ".join(cells) + " |")
     if not eq.empty:
         print("\n| Chinese percentile | amplitudes | FRA class by rail displacement "
-              "| by unloading rate |\n|---|---|---|---|")  # fmt: skip
+              "| by unloading rate | class-6 amplitude factor by rail displacement "
+              "| by unloading rate |\n|---|---|---|---|---|---|")  # fmt: skip
         for (p, a), g in eq.groupby(["percentile", "amplitudes"]):
             g = g.set_index("metric")
-            words = [f"{r.fra_class:.2f} [{r.low:.2f}, {r.high:.2f}]"
-                     for r in (g.loc[m] for m in METRICS[:2])]  # fmt: skip
+            rows = [g.loc[m] for m in METRICS[:2]]
+            words = [f"{r.fra_class:.2f} [{r.low:.2f}, {r.high:.2f}]" for r in rows]
+            words += [f"{r.factor:.3f} [{r.factor_low:.3f}, {r.factor_high:.3f}]" for r in rows]
             print(f"| {p:g} | {a} | " + " | ".join(words) + " |")
+        checks = eq.groupby(["amplitudes", "metric"])[["check_class_5", "exact_class_5"]].first()
+        print(f"\nLinearity check, class 5's factor against sqrt(A_5 / A_6):\n{checks}")
 
 
 def main(argv: list[str]) -> None:

@@ -66,7 +66,7 @@ def test_permissible_speed_command_runs_and_resumes(tmp_path):
     high: the limit is 0.95), the tables and the figure; the same command again finds
     every run finished and computes nothing."""
     args = ("--n", "20", "--levels", "2", "--limit", "0.95", "--speeds", "200,250",
-            "--qualities", "chinese_63.2", "--refine", "0", "--quiet")  # fmt: skip
+            "--qualities", "chinese_63.2", "--refine", "0", "--below", "0", "--quiet")  # fmt: skip
     command("permissible_speed", tmp_path, *args)
     table = pd.read_csv(tmp_path / "probability.csv")
     assert table["speed_kmh"].tolist() == [200.0, 250.0]

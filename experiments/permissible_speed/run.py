@@ -51,6 +51,8 @@ QUALITIES = {
     "german_high": ["irregularity=german_high", "irregularity.amplitudes=gaussian"],
 }
 SPEEDS = (400, 375, 350, 325, 300, 275, 250, 225, 200)  # km/h, in the order run
+#: Below the range, for a quality still above 1e-6 at its lowest speed: where it stops.
+BELOW = (175, 150)
 LIMIT = 0.6  # the unloading rate's limit
 TARGETS = (1e-4, 1e-6)  # P per passage
 #: The window: 20 m recorded after the default 20 m lead-in, where subset simulation was
@@ -255,6 +257,7 @@ def main(argv: list[str]) -> None:
     parser.add_argument("--levels", type=int, default=7, help="rare_event.max_levels")
     parser.add_argument("--qualities", default=",".join(QUALITIES))
     parser.add_argument("--speeds", default=",".join(map(str, SPEEDS)), help="km/h")
+    parser.add_argument("--below", type=int, default=1, help="go below the speeds (0: no)")
     parser.add_argument("--refine", type=int, default=1, help="rounds of halving brackets")
     parser.add_argument("--gap", type=float, default=10.0, help="km/h: brackets left as they are")
     parser.add_argument("--report", action="store_true", help="only write the tables")
@@ -267,7 +270,7 @@ def main(argv: list[str]) -> None:
             if quality not in QUALITIES:
                 sys.exit(f"--qualities: {quality!r} is not one of {', '.join(QUALITIES)}")
             mine = []
-            for speed in speeds:
+            for speed in (*speeds, *(v for v in BELOW if v < speeds[-1] and args.below)):
                 mine.append({"quality": quality, "speed_kmh": speed,
                              **run_one(quality, speed, args, extra)})  # fmt: skip
                 if mine[-1]["ci_high"] < min(TARGETS):

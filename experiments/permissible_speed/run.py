@@ -213,7 +213,7 @@ def figure(table: pd.DataFrame, path: Path) -> None:
     ax.set_title(
         "open: upper 95 % bound where the limit was beyond the levels (v), P >= 0.5 (^)", fontsize=9
     )
-    ax.legend(fontsize=8, loc="lower right")
+    ax.legend(fontsize=8, loc="upper left")
     ax.grid(True, which="both", alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=120)

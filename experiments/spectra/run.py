@@ -159,7 +159,7 @@ def equivalents(t: pd.DataFrame, smooth: dict) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def figure(t: pd.DataFrame, path: Path) -> None:
+def figure(t: pd.DataFrame, smooth: dict, path: Path) -> None:
     names = [s for s in SPECTRA if s in set(t["spectrum"])]
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), layout="constrained")
     x = np.arange(len(names))
@@ -171,6 +171,7 @@ def figure(t: pd.DataFrame, path: Path) -> None:
             err = [scale * (g["mean"] - g["ci_low"]), scale * (g["ci_high"] - g["mean"])]
             ax.errorbar(x + shift, scale * g["mean"], yerr=err, fmt="o", ms=4, capsize=3,
                         color=colour, label=f"{a} amplitudes")  # fmt: skip
+        ax.axhline(scale * smooth.get(m, np.nan), color="k", ls="--", lw=1, label="smooth rail")
         ax.set_xticks(x, [n.replace("_", " ") for n in names], rotation=45, ha="right")
         ax.set_ylabel(label.replace("_", " "))
         ax.grid(True, axis="y", alpha=0.3)
@@ -189,10 +190,11 @@ def analyse(runs: Path, out: Path) -> None:
     t = table(runs)
     if t.empty:
         sys.exit(f"{runs}: no finished spectra; run the study first")
-    eq = equivalents(t, smooth_values(runs))
+    smooth = smooth_values(runs)
+    eq = equivalents(t, smooth)
     t.to_csv(out / "spectra.csv", index=False)
     eq.to_csv(out / "equivalent_class.csv", index=False)
-    figure(t, out / "spectra.png")
+    figure(t, smooth, out / "spectra.png")
     print("| spectrum | amplitudes | n | " + " | ".join(display(m)[1] for m in METRICS) + " |")
     print("|---|---|---|" + "---|" * len(METRICS))
     for (s, a), g in t.groupby(["spectrum", "amplitudes"], sort=False):

@@ -30,6 +30,7 @@ import argparse
 import shutil
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import matplotlib
@@ -42,8 +43,10 @@ from scipy.stats import norm  # noqa: E402
 
 import tmem  # noqa: E402
 from tmem.grid import grid_point  # noqa: E402
-from tmem.scenario import Scenario  # noqa: E402
-from tmem.sobol import RESAMPLES  # noqa: E402
+from tmem.scenario import Outputs, Scenario  # noqa: E402
+from tmem.sobol import RESAMPLES, SAMPLE_KEY  # noqa: E402
+from tmem.sobol import indices as sobol_indices  # noqa: E402
+from tmem.sobol import outputs as sobol_outputs  # noqa: E402
 from tmem.stats import summary  # noqa: E402
 from tmem.study import run_study  # noqa: E402
 
@@ -151,19 +154,45 @@ def interactions(samples: pd.DataFrame, keys: list[str], confidence: float, seed
     return pd.DataFrame(rows)
 
 
+def finished_prefix(sobol: Path):
+    """``(design, per_sample)`` of the longest finished prefix of a sensitivity sweep. The
+    Saltelli design of ``N'`` base samples is the first ``N' (D + 2)`` samples of that of
+    ``N`` (SALib's scrambled sequence, drawn in order), so a study stopped part way is
+    analysed at the largest power of two ``N'`` whose samples have all finished."""
+    d = Outputs.stored(sobol / "0").design
+    done = {int(p.parent.name) for p in sobol.glob("*/summary.parquet")}
+    n = d.n_base
+    while n >= 2 and not set(range(n * (len(d.keys) + 2))) <= done:
+        n //= 2
+    if n < 2:
+        sys.exit(f"{sobol}: fewer than N = 2 base samples finished; run the study first")
+    d = replace(d, n_base=n)
+    rows = []
+    for k in range(d.n_samples):
+        summary = pd.read_parquet(sobol / str(k) / "summary.parquet").set_index("metric")
+        row = {SAMPLE_KEY: k, "n": int(summary["n"].max())}
+        for m in d.outputs:
+            row.update({f"{m}/{c}": summary.loc[m, c] for c in ("mean", "ci_low", "ci_high")})
+        rows.append(row)
+    return d, sobol_outputs(pd.DataFrame(rows), d, 0.95)
+
+
 def sobol_table(runs: Path, out: Path) -> pd.DataFrame:
+    """SALib's indices of the finished design, and the interactions with intervals."""
     sobol = runs / "sobol"
-    idx, samples = pd.read_csv(sobol / "sensitivity.csv"), pd.read_csv(sobol / "samples.csv")
-    keys = list(dict.fromkeys(idx["parameter"]))
-    table = idx.merge(interactions(samples, keys, 0.95, seed=1), on=["output", "parameter"])
+    d, per_sample = finished_prefix(sobol)
+    idx = sobol_indices(per_sample, d, 0.95)
+    keys = list(d.keys)
+    table = idx.merge(interactions(per_sample, keys, 0.95, seed=1), on=["output", "parameter"])
     # The recomputed indices are SALib's: the interactions are of the same estimates.
     assert np.allclose(table["S1"], table["S1_check"], atol=1e-9, rtol=0)
     assert np.allclose(table["ST"], table["ST_check"], atol=1e-9, rtol=0)
-    table = table.drop(columns=["S1_check", "ST_check"])
-    (out / "sobol").mkdir(parents=True, exist_ok=True)
-    for name in ("report.md", "samples.csv", "sensitivity.csv"):
-        shutil.copy(sobol / name, out / "sobol" / name)
-    shutil.copytree(sobol / "figures", out / "sobol" / "figures", dirs_exist_ok=True)
+    table = table.drop(columns=["S1_check", "ST_check"]).assign(n_base=d.n_base)
+    if (sobol / "report.md").exists():  # the whole design: the study's own report
+        (out / "sobol").mkdir(parents=True, exist_ok=True)
+        for name in ("report.md", "samples.csv", "sensitivity.csv"):
+            shutil.copy(sobol / name, out / "sobol" / name)
+        shutil.copytree(sobol / "figures", out / "sobol" / "figures", dirs_exist_ok=True)
     return table
 
 

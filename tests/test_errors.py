@@ -9,8 +9,9 @@ from pathlib import Path
 import pytest
 import shapes
 
+import tmem
 import tmem.summarise
-from tmem.config import validated
+from tmem.config import check_keys, validated
 from tmem.store import read_config
 
 #: A study of two realisations of the tests' tiny shape.
@@ -62,6 +63,15 @@ CASES = [
     (["record=[-1]"], "record=[-1]", "0..511"),
     (["simulation.ramp=1000"], "simulation.ramp=1000.0", "never be fully in"),
     (["simulation.lead_in=0", "simulation.ramp=0"], "simulation.ramp=0.0", "step in at t = 0"),
+    # A key that nothing reads (added with +) names the valid keys at its level ...
+    (["+speed=300"], "speed=300", "no part of tmem reads this key; valid keys of the config: "
+     "track, vehicle"),
+    (["+track.subgrade.kk=5"], "track.subgrade.kk=5", "valid keys of track.subgrade: k, c, width"),
+    (["+vehicle.kp2=1"], "vehicle.kp2=1", "valid keys of vehicle: type, mv, Jv"),
+    # ... and a study's key without its study names the +study= it needs.
+    (["rare_event.threshold=0.5"], "rare_event.threshold=0.5", "add +study=rare_event"),
+    (["rare_event.p0=0.2"], "rare_event.p0=0.2", "add +study=rare_event"),
+    (["sensitivity.n_base=4"], "sensitivity.n_base=4", "add +study=sobol"),
     (["n_realisations=1000000000"], "n_realisations=1000000000", "GiB of memory: at most"),
 ]  # fmt: skip
 
@@ -101,6 +111,21 @@ def test_bad_input_on_the_command_line(case, tmp_path):
     check_one_line(proc.returncode, proc.stderr, key, valid)
     assert "Traceback" not in proc.stdout
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["+sweep=subgrade"],
+        ["+study=rare_event"],
+        ["+study=sobol"],
+        ["vehicle=moving_load"],
+        ["+study=sobol", "+sweep=speed"],
+    ],
+)
+def test_groups_and_hydra_keys_pass_the_key_check(args):
+    """Config groups add only keys tmem reads, and Hydra's own node is not a tmem key."""
+    check_keys(tmem.load_config([*args, "hydra.run.dir=elsewhere"], hydra=True))
 
 
 @pytest.fixture(scope="module")

@@ -31,6 +31,22 @@ def test_sample_from_config_is_reproducible(group):
     assert 1e-4 < z.std() < 2e-2  # m: between 0.1 mm and 20 mm RMS
 
 
+@pytest.mark.parametrize("amplitudes", ["fixed", "gaussian"])
+def test_sample_is_the_profile_the_studies_run(amplitudes):
+    """``sample`` and a study's ``profiles`` give one model: the same samples on the same
+    record (``profiles`` covers its length plus 1 m), Gaussian amplitudes included. With
+    fixed amplitudes every profile of the periodic record has the variance sum a_k^2 / 2
+    (Parseval); Gaussian ones scatter about it."""
+    src = source("irregularity=chinese", f"irregularity.amplitudes={amplitudes}")
+    variances = []
+    for i in range(12):
+        _, z = irr.sample(src, 301.0, src.dx, seed=3, realisation=i)
+        np.testing.assert_array_equal(z, src.profiles(7.0, 300.0, 3, [i])[0].z)
+        variances.append(z.var())
+    cov = np.std(variances) / np.mean(variances)
+    assert cov < 1e-12 if amplitudes == "fixed" else cov > 0.1
+
+
 def test_sample_from_spectrum_uses_its_valid_band():
     spec = ChineseSpectrum.create()
     x, z = irr.sample(spec, 512.0, 0.125, seed=0, realisation=0)

@@ -41,10 +41,44 @@ def load_config(overrides: list[str] | None = None, hydra: bool = False) -> Dict
     from tmem.config import register
 
     register()
+    check_study_keys(list(overrides or []))
     with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
         return compose(
             config_name="config", overrides=list(overrides or []), return_hydra_config=hydra
         )
+
+
+def study_sections() -> dict[str, str]:
+    """The config sections a study option sets (``conf/study/NAME.yaml``) that are null
+    without it, each with the option's name: ``{"rare_event": "rare_event", ...}``."""
+    from omegaconf import OmegaConf
+
+    base = OmegaConf.load(CONFIG_DIR / "config.yaml")
+    sections = {}
+    for path in sorted((CONFIG_DIR / "study").glob("*.yaml")):
+        for key in OmegaConf.load(path):
+            if key in base and base[key] is None:
+                sections[key] = path.stem
+    return sections
+
+
+def check_study_keys(overrides: list[str]) -> None:
+    """Refuse a key of a study's section without its study (``rare_event.p0=0.2`` with
+    no ``+study=rare_event``): a :class:`~tmem.errors.ConfigError` that names the
+    ``+study=`` it needs."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    from tmem.errors import ConfigError
+
+    parsed = OverridesParser.create().parse_overrides(overrides)
+    studies = {o.value() for o in parsed if o.get_key_element().lstrip("+~") == "study"}
+    for o in parsed:
+        key = o.get_key_element().lstrip("+~")
+        study = study_sections().get(key.split(".")[0])
+        if study is not None and key != key.split(".")[0] and study not in studies:
+            raise ConfigError(
+                key, o.value(), f"a key of the {study} study: add +study={study} to set it"
+            )
 
 
 def simulate(cfg: DictConfig | Scenario, realisation: int = 0, irregularity=None) -> Result:

@@ -6,6 +6,8 @@ not need). Ranges are checked by :mod:`tmem.scenario`.
 
 from __future__ import annotations
 
+import dataclasses
+import typing
 from dataclasses import dataclass
 from typing import Any
 
@@ -13,7 +15,7 @@ from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from tmem.errors import TmemError
+from tmem.errors import ConfigError, TmemError
 
 
 @dataclass
@@ -221,14 +223,48 @@ def register() -> None:
     cs.store(group="solver", name="solver_schema", node=SolverConfig)
 
 
+#: The schema of ``vehicle`` by its ``type``.
+VEHICLES = {"half_car": HalfCarConfig, "moving_load": MovingLoadConfig}
+
+
+def check_keys(cfg) -> None:
+    """Refuse a key that no part of tmem reads (one added with ``+`` on the command line,
+    ``+speed=300`` for ``speed_kmh=300``): a :class:`~tmem.errors.ConfigError` naming the
+    key and the valid keys at its level. Hydra's own node (``hydra``) is not checked."""
+    plain = OmegaConf.to_container(cfg) if isinstance(cfg, DictConfig) else cfg
+    _check_node({k: v for k, v in plain.items() if k != "hydra"}, TmemConfig, "")
+
+
+def _check_node(node: dict, schema, prefix: str) -> None:
+    hints = typing.get_type_hints(schema)
+    for key, value in node.items():
+        if key not in hints:
+            level = prefix.rstrip(".") or "the config"
+            raise ConfigError(
+                f"{prefix}{key}", value,
+                f"no part of tmem reads this key; valid keys of {level}: {', '.join(hints)}",
+            )  # fmt: skip
+        sub = _schema_of(hints[key], value)
+        if sub is not None and isinstance(value, dict):
+            _check_node(value, sub, f"{prefix}{key}.")
+
+
+def _schema_of(hint, value):
+    """The dataclass a value of type ``hint`` is checked against (None: a leaf or a free
+    mapping such as ``sensitivity.parameters``)."""
+    if hint is Any and isinstance(value, dict):  # vehicle: by its type
+        return VEHICLES.get(value.get("type"), HalfCarConfig)
+    options = typing.get_args(hint) or (hint,)  # X | None: X
+    return next((t for t in options if dataclasses.is_dataclass(t)), None)
+
+
 def validated(plain: dict, source: str) -> DictConfig:
     """A stored config (plain data) merged into the schema: an unknown key or a value of
     the wrong type raises a one-line :class:`~tmem.errors.TmemError` naming ``source``
     and the key."""
-    vehicles = {"half_car": HalfCarConfig, "moving_load": MovingLoadConfig}
     try:
         cfg = OmegaConf.merge(OmegaConf.structured(TmemConfig), plain)
-        schema = vehicles.get(OmegaConf.select(cfg, "vehicle.type"), HalfCarConfig)
+        schema = VEHICLES.get(OmegaConf.select(cfg, "vehicle.type"), HalfCarConfig)
         cfg.vehicle = OmegaConf.merge(OmegaConf.structured(schema), cfg.vehicle)
         OmegaConf.to_container(cfg, resolve=True)  # every value converted to its type now
     except OmegaConfBaseException as err:

@@ -164,6 +164,9 @@ def check_overrides(argv: list[str]) -> None:
         text = one_line(err)
         print(f"tmem: error: {text}{valid_keys(text)}", file=sys.stderr)
         sys.exit(2)
+    except TmemError as err:  # a study's key without its study
+        print(f"tmem: error: {err}", file=sys.stderr)
+        sys.exit(2)
     if any(a in INFO_FLAGS for a in argv):
         return
     try:

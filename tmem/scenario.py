@@ -21,6 +21,7 @@ import numpy as np
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from tmem import sobol
+from tmem.config import check_keys
 from tmem.errors import ConfigError, TmemError, TmemWarning
 from tmem.grid import stream_seed
 from tmem.irregularity import (
@@ -243,7 +244,9 @@ class Scenario:
     @classmethod
     def from_config(cls, cfg: DictConfig) -> Scenario:
         """Check ``cfg`` (a composed config) and build its scenario (at its sensitivity
-        sample's parameters, if it is one: :func:`tmem.sobol.apply`)."""
+        sample's parameters, if it is one: :func:`tmem.sobol.apply`); a key that no part
+        of tmem reads is refused (:func:`tmem.config.check_keys`)."""
+        check_keys(cfg)
         cfg = sobol.apply(cfg)
         engine = choice(cfg, "engine", get_args(Engine))
         model, plan = build(cfg)

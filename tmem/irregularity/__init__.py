@@ -127,7 +127,9 @@ def sample(source, length: float, dx: float, seed: int, realisation: int):
     """One realisation ``(x, z)`` (m) of ``source`` sampled at ``dx`` (m): on
     ``[0, N dx)``, ``N = 2^q``, ``N dx >= length`` for a random source or a
     :class:`Spectrum` (its valid band, IFFT, bin-integral rule); from the file's first
-    ``x`` for a measured one; zeros for None (smooth rail)."""
+    ``x`` for a measured one; zeros for None (smooth rail). A random source keeps its
+    method, rule and amplitudes: the profile is the one its ``profiles`` gives on the
+    same record."""
     if source is None:
         n = int(np.ceil(length / dx))
         return dx * np.arange(n), np.zeros(n)
@@ -138,6 +140,7 @@ def sample(source, length: float, dx: float, seed: int, realisation: int):
         source = RandomIrregularity(source, source.valid, dx)
     check_dx(dx, source.band[1], "dx")
     x, z = synthesise(
-        source.spectrum, source.band, length, dx, seed, [realisation], source.method, source.rule
-    )
+        source.spectrum, source.band, length, dx, seed, [realisation], source.method,
+        source.rule, source.amplitudes,
+    )  # fmt: skip
     return x, z[0]

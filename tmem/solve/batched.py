@@ -194,7 +194,7 @@ class BatchedEngine:
         lu_offsets, host["lu_diagonals"] = diagonals(banded_lu(A), self.period)
         m_offsets, host["m_diagonals"] = diagonals(M, self.period)
         c_offsets, host["c_diagonals"] = diagonals(C, self.period)
-        nw = self.nw
+        nw = model.n_wheels
         # Vehicle block: dense effective matrix, its inverse, and Y for the wheel DOFs.
         if nw:
             v = model.vehicle
@@ -284,14 +284,19 @@ class BatchedEngine:
         vehicle, contact law; other support or layer values, e.g. a sweep's next point),
         taken into this engine's fields so that its compiled kernels serve it (Taichi
         compiles a kernel anew for every engine, seconds each). Raises ValueError if the
-        kernels would differ."""
+        kernels would differ: another vehicle (a train's length, loads for a car), DOF
+        count or support type, checked before anything of ``model`` is computed."""
+        differs = ValueError("the model differs from the engine's in shape or contact law")
+        kind = (model.n_wheels, model.track.n_dof, model.vehicle is None)
+        if kind != (self.nw, self.n, self.model.vehicle is None):
+            raise differs
         pre = self._precompute(model)
         arrays = self._arrays(pre["matrices"])
         same = pre["statics"] == self._statics and all(
             self._shapes[name] == a.shape for name, a in arrays.items()
         )
-        if not same or model.n_wheels != self.nw or model.track.n_dof != self.n:
-            raise ValueError("the model differs from the engine's in shape or contact law")
+        if not same:
+            raise differs
         self.model, self.Z0, self.F0 = model, pre["Z0"], pre["F0"]
         for name, a in {**arrays, **self._schedule()}.items():
             getattr(self, name).from_numpy(a)

@@ -7,12 +7,14 @@ import re
 import shlex
 from pathlib import Path
 
+import pandas as pd
 import pytest
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import OmegaConf
 
 import tmem
 from tmem.experiment import first_point
+from tmem.report import console_table
 from tmem.scenario import Scenario
 from tmem.sensitivity import arguments
 from tmem.sobol import SAMPLE_KEY
@@ -111,3 +113,17 @@ def test_readme_command_composes(argv):
     assert points
     for point in points:
         Scenario.from_config(tmem.load_config(point))
+
+
+def test_the_quickstart_table_is_the_one_the_program_prints():
+    """The Quickstart's table, rebuilt from its own numbers by the console's writer, is
+    the same text: the columns, each metric's unit, the layout."""
+    block = next(c for c in CODE.findall((ROOT / "README.md").read_text())
+                 if c.strip("`\n").startswith("metric"))  # fmt: skip
+    lines = block.strip("`\n").split("\n\n")[0].splitlines()
+    rows = []
+    for line in lines[1:]:
+        name, _, mean, interval = re.fullmatch(r"(\S+)\s+(\S+)\s+(\S+)\s+\[(.*)\]", line).groups()
+        low, high = (float(x) for x in interval.split(", "))
+        rows.append({"metric": name, "mean": float(mean), "ci_low": low, "ci_high": high})
+    assert console_table(pd.DataFrame(rows), 0.95).splitlines() == lines

@@ -1,5 +1,6 @@
 """A study end to end: batches stored as they finish, resumed, summarised."""
 
+import re
 import signal
 import subprocess
 import sys
@@ -189,6 +190,8 @@ def test_default_study_command_line(tmp_path):
     # Only tmem's files: no Hydra .hydra/ or log.
     assert not (tmp_path / ".hydra").exists() and not (tmp_path / "experiment.log").exists()
     assert "contact_force_max" in proc.stdout and "95 % confidence interval" in proc.stdout
+    for metric, unit in (("rail_displacement_max", "m"), ("subgrade_stress_max", "Pa")):
+        assert re.search(rf"^{metric}\s+{re.escape(unit)}\s", proc.stdout, re.M), metric
     rows = pd.read_parquet(tmp_path / "realisations.parquet")
     assert len(rows) == 3 and np.isfinite(rows["unloading_rate"]).all()
     summary = pd.read_csv(tmp_path / "summary.csv").set_index("metric")

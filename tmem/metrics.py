@@ -51,6 +51,22 @@ HEADLINE = {
     "mortar_stress_max": (1e-3, "kPa"),
     "subgrade_stress_max": (1e-3, "kPa"),
 }
+#: The SI unit of each metric and summary statistic, by the start of its name (a wheel's
+#: ``_j`` or a car's ``_car{k}`` has its metric's); ``-`` for a ratio or a fraction.
+UNITS = (
+    ("rail_displacement", "m"), ("slab_displacement", "m"), ("base_displacement", "m"),
+    ("contact_force", "N"), ("pad_force", "N"), ("mortar_stress", "Pa"),
+    ("subgrade_stress", "Pa"), ("carbody_acc", "m/s^2"), ("unloaded_time", "s"),
+    ("unloaded_steps", "steps"), ("unloading_rate", "-"), ("wheel_load", "-"),
+    ("sperling", "-"),
+)  # fmt: skip
+
+
+def unit(name: str) -> str:
+    """The SI unit of metric (or summary statistic) ``name``; empty if unknown."""
+    return next((u for start, u in UNITS if name.startswith(start)), "")
+
+
 #: The designer's load metrics, in the order of the probes' groups.
 LOAD_METRICS = ("pad_force_max", "mortar_stress_max", "subgrade_stress_max")
 #: Per-car metrics (suffixed ``_car{k}`` with several cars).

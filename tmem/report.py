@@ -19,7 +19,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from tmem import stats  # noqa: E402
-from tmem.metrics import HEADLINE  # noqa: E402
+from tmem.metrics import HEADLINE, unit  # noqa: E402
 from tmem.scenario import Outputs  # noqa: E402
 from tmem.store import atomic_write, remove_temporaries  # noqa: E402
 
@@ -72,12 +72,14 @@ def console_table(summary: pd.DataFrame, confidence: float = 0.95) -> str:
     }
     rows = [r for r in summary.to_dict("records") if r["metric"] in keep]
     width = max(len(r["metric"]) for r in rows)
-    lines = [f"{'metric':<{width}}  {'mean':>12}  {100 * confidence:g} % confidence interval"]
+    lines = [f"{'metric':<{width}}  {'unit':<5}  {'mean':>12}  "
+             f"{100 * confidence:g} % confidence interval"]  # fmt: skip
     for row in rows:
         ci = ""
         if np.isfinite(row.get("ci_low", np.nan)):
             ci = f"[{row['ci_low']:.6g}, {row['ci_high']:.6g}]"
-        lines.append(f"{row['metric']:<{width}}  {row['mean']:>12.6g}  {ci}")
+        name = row["metric"]
+        lines.append(f"{name:<{width}}  {unit(name):<5}  {row['mean']:>12.6g}  {ci}")
     return "\n".join(lines)
 
 
@@ -97,23 +99,25 @@ def write_study_report(run_dir, rows, summary, point: dict, outputs: Outputs, re
     out += [
         f"## Metrics ({conf} intervals)",
         "",
-        "| metric | mean | t-interval | bootstrap | 5 % | 95 % | return level 100 |",
-        "|---|---|---|---|---|---|---|",
+        "| metric | unit | mean | t-interval | bootstrap | 5 % | 95 % | return level 100 |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for m in names:
         r = table.loc[m]
         get = r.get
         out.append(
-            f"| {m} | {_fmt(get('mean'))} | [{_fmt(get('ci_low'))}, {_fmt(get('ci_high'))}] "
+            f"| {m} | {unit(m)} | {_fmt(get('mean'))} "
+            f"| [{_fmt(get('ci_low'))}, {_fmt(get('ci_high'))}] "
             f"| [{_fmt(get('boot_low'))}, {_fmt(get('boot_high'))}] | {_fmt(get('q05'))} "
             f"| {_fmt(get('q95'))} | {_fmt(get('return_level_100'))} |"
         )
     derived = [m for m in table.index if m.startswith(("wheel_load", "unloading_rate_above"))]
     if derived:
-        out += ["", "| scenario statistic | estimate | interval |", "|---|---|---|"]
+        out += ["", "| scenario statistic | unit | estimate | interval |", "|---|---|---|---|"]
         for m in derived:
             r = table.loc[m]
-            out.append(f"| {m} | {_fmt(r['mean'])} | [{_fmt(r['ci_low'])}, {_fmt(r['ci_high'])}] |")
+            out.append(f"| {m} | {unit(m)} | {_fmt(r['mean'])} | "
+                       f"[{_fmt(r['ci_low'])}, {_fmt(r['ci_high'])}] |")  # fmt: skip
     out += ["", "All statistics of every metric: `summary.csv`. One row per realisation: "
             "`realisations.parquet`.", ""]  # fmt: skip
     if n >= 2 and names:

@@ -10,8 +10,8 @@ ranking for the subgrade stress under a three-car train.
 
 Every run goes into ``runs/`` beside this file (not in git; resumable: rerun the command
 and every finished batch is kept). Then it writes here ``train.csv`` (mean and 95 %
-interval of each metric per train and speed), ``underestimate.csv`` (how much one car's
-mean falls short of a train's, with the paired interval), ``middle_car.csv`` (the same
+interval of each metric per train and speed), ``underestimate.csv`` (how much more a
+train's mean is than one car's, with the paired interval), ``middle_car.csv`` (the same
 for the middle car of three, on its own wheels), ``ranking.csv`` (the change of
 the subgrade stress over each sweep's range), ``train.png`` and ``ranking.png``.
 
@@ -74,10 +74,10 @@ def interval(x: np.ndarray) -> tuple[float, float, float]:
 
 
 def train_table(rows: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """Per train and speed: each metric's mean and interval; and the paired shortfall of
-    one car against each train (``1 - mean_1 / mean_n``, from realisation-wise
-    differences: the same profiles)."""
-    table, short = [], []
+    """Per train and speed: each metric's mean and interval; and how much more each train
+    gives than one car (``mean_n / mean_1 - 1``, from realisation-wise differences: the
+    same profiles)."""
+    table, more = [], []
     for (cars, speed), g in rows.groupby(["vehicle.cars", "speed_kmh"]):
         for m in METRICS:
             mean, lo, hi = interval(g[m].to_numpy())
@@ -88,16 +88,16 @@ def train_table(rows: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
         g = g.set_index(["speed_kmh", "realisation"])
         both = g.index.intersection(one.index)
         for m in METRICS:
-            d = (g.loc[both, m] - one.loc[both, m]).to_numpy() / g.loc[both, m].mean()
+            d = (g.loc[both, m] - one.loc[both, m]).to_numpy() / one.loc[both, m].mean()
             mean, lo, hi = interval(d)
-            short.append({"cars": cars, "speed_kmh": speed, "metric": m, "n": len(both),
-                          "one_car_short_by": mean, "ci_low": lo, "ci_high": hi})  # fmt: skip
-    return pd.DataFrame(table), pd.DataFrame(short)
+            more.append({"cars": cars, "speed_kmh": speed, "metric": m, "n": len(both),
+                          "more_than_one_car": mean, "ci_low": lo, "ci_high": hi})  # fmt: skip
+    return pd.DataFrame(table), pd.DataFrame(more)
 
 
 def middle_car(rows: pd.DataFrame, p0: float) -> pd.DataFrame:
     """Per speed: the middle car of three (wheels 5-8, car 2) against the one car, paired
-    realisation by realisation: ``1 - mean_1 / mean_middle`` and its interval."""
+    realisation by realisation: ``mean_middle / mean_1 - 1`` and its interval."""
     out = []
     for speed, g in rows.groupby("speed_kmh"):
         one = g[g["vehicle.cars"] == 1].set_index("realisation")
@@ -111,11 +111,11 @@ def middle_car(rows: pd.DataFrame, p0: float) -> pd.DataFrame:
                             "sperling_wz": three["sperling_wz_car2"]})  # fmt: skip
         both = mid.index.intersection(one.index)
         for m in MIDDLE:
-            d = (mid.loc[both, m] - one.loc[both, m]).to_numpy() / mid.loc[both, m].mean()
+            d = (mid.loc[both, m] - one.loc[both, m]).to_numpy() / one.loc[both, m].mean()
             mean, lo, hi = interval(d)
             out.append({"speed_kmh": speed, "metric": m, "n": len(both),
                         "one_car": one.loc[both, m].mean(), "middle_car": mid.loc[both, m].mean(),
-                        "one_car_short_by": mean, "ci_low": lo, "ci_high": hi})  # fmt: skip
+                        "more_than_one_car": mean, "ci_low": lo, "ci_high": hi})  # fmt: skip
     return pd.DataFrame(out)
 
 
@@ -176,9 +176,9 @@ def figures(table: pd.DataFrame, runs: dict[str, Path], out: Path) -> None:
 def analyse(runs: Path, out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     rows = rows_of(runs / "cars")
-    table, short = train_table(rows)
+    table, more = train_table(rows)
     table.to_csv(out / "train.csv", index=False)
-    short.to_csv(out / "underestimate.csv", index=False)
+    more.to_csv(out / "underestimate.csv", index=False)
     v = read_config(job_dirs(runs / "cars")[0])["vehicle"]
     p0 = (v["mv"] + 2 * v["mb"] + 4 * v["mw"]) * GRAVITY / 4  # every wheel's static load
     middle = middle_car(rows, p0)
@@ -189,9 +189,9 @@ def analyse(runs: Path, out: Path) -> None:
     figures(table, sweeps, out)
     wide = table.pivot_table(index=["speed_kmh", "cars"], columns="metric", values="mean")
     print(wide[list(METRICS)].to_string(float_format=lambda x: f"{x:.4g}"))
-    shortfall = short.pivot_table(index=["speed_kmh", "cars"], columns="metric",
-                                  values="one_car_short_by")  # fmt: skip
-    print(shortfall.to_string(float_format=lambda x: f"{x:+.3f}"))
+    excess = more.pivot_table(index=["speed_kmh", "cars"], columns="metric",
+                              values="more_than_one_car")  # fmt: skip
+    print(excess.to_string(float_format=lambda x: f"{x:+.3f}"))
     print(middle.to_string(index=False, float_format=lambda x: f"{x:.4g}"))
     print(ranking[["sweep", "change_over_range", "ci_low", "ci_high"]].to_string(index=False))
 

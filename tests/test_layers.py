@@ -2,6 +2,7 @@
 layers below it, and only the config gate and the entry points read a config."""
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -39,7 +40,7 @@ ALLOWED = {
         "tmem.store",
         "tmem.sobol",
     },  # fmt: skip
-    "tmem.report": {"tmem.stats", "tmem.metrics", "tmem.scenario", "tmem.store", "tmem.subset"},
+    "tmem.report": {"tmem.stats", "tmem.metrics", "tmem.scenario", "tmem.store"},
     "tmem.viz": {"tmem.stats", "tmem.metrics", "tmem.result", "tmem.store"},
     "tmem.study": {
         "tmem.stats",
@@ -54,26 +55,23 @@ ALLOWED = {
     },  # fmt: skip
     "tmem.shards": {"tmem.errors", "tmem.store", "tmem.study"},
     "tmem.subset": set(),
-    "tmem.rare_event": {
+    "tmem.studies": {
         "tmem.errors",
+        "tmem.irregularity",
+        "tmem.metrics",
         "tmem.report",
         "tmem.scenario",
+        "tmem.shards",
+        "tmem.sobol",
         "tmem.stats",
         "tmem.store",
         "tmem.study",
+        "tmem.studies",
         "tmem.subset",
         "tmem.viz",
     },
-    "tmem.sweep": {
-        "tmem.errors",
-        "tmem.rare_event",
-        "tmem.sobol",
-        "tmem.report",
-        "tmem.scenario",
-        "tmem.store",
-        "tmem.study",
-        "tmem.viz",
-    },
+    # The Hydra callback that ends a multirun: the registry gathers the jobs.
+    "tmem.sweep": {"tmem.errors", "tmem.studies"},
 }
 #: Entry points: they may import anything.
 ENTRY = ("tmem", "tmem.experiment", "tmem.sensitivity", "tmem.summarise")
@@ -120,3 +118,37 @@ def test_module_imports_only_lower_layers(name, tree):
     own = {m for m in found if m.startswith("tmem.")} - {"tmem"}
     bad = {m for m in own if not within(m, ALLOWED[rule])}
     assert not bad, f"{name} imports {sorted(bad)}; {rule} may import {sorted(ALLOWED[rule])}"
+
+
+#: Where a study kind may be named: its own modules, the schema, the Sobol command (and
+#: the Sobol design, until it moves into tmem/studies/sobol.py).
+KIND_MODULES = ("tmem.studies", "tmem.config", "tmem.sensitivity", "tmem.sobol")
+KIND_NAME = re.compile(r"rare_?event|sobol|sensitivity", re.I)
+
+
+def identifiers(tree) -> list[str]:
+    """Names, attributes, imports, definitions and arguments of ``tree`` (not strings)."""
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Name):
+            out.append(node.id)
+        elif isinstance(node, ast.Attribute):
+            out.append(node.attr)
+        elif isinstance(node, ast.FunctionDef | ast.ClassDef):
+            out.append(node.name)
+        elif isinstance(node, ast.alias):
+            out += [node.name, node.asname or ""]
+        elif isinstance(node, ast.arg):
+            out.append(node.arg)
+        elif isinstance(node, ast.ImportFrom):
+            out.append(node.module or "")
+    return out
+
+
+def test_no_module_outside_the_study_kinds_names_one():
+    """Only the registry dispatches on a study's kind: elsewhere in tmem a study kind is
+    named by no identifier but the scenario's Sobol sample, which the gate applies."""
+    found = {name: [i for i in identifiers(tree) if KIND_NAME.search(i)]
+             for name, tree in modules() if not within(name, KIND_MODULES)}  # fmt: skip
+    found = {name: ids for name, ids in found.items() if ids}
+    assert sum(map(len, found.values())) <= 5, found

@@ -8,9 +8,9 @@ from shapes import TINY
 
 import tmem
 from tmem import subset
-from tmem.errors import ConfigError
-from tmem.rare_event import run_rare_event
 from tmem.scenario import Scenario
+from tmem.studies import rare_event
+from tmem.studies.rare_event import AT_LEAST_HALF, ESTIMATE, Result, load_levels
 from tmem.summarise import main as summarise
 
 #: 20 passages a level, two chains: a threshold reached in about three levels.
@@ -21,8 +21,9 @@ pytestmark = pytest.mark.xdist_group("rare_event")
 
 
 def study(run_dir, *overrides, progress=False):
+    """The run's levels table (``rare_event.csv``); its result is ``Result.load``."""
     scenario = Scenario.from_config(tmem.load_config([*RARE, *overrides]))
-    return run_rare_event(scenario, run_dir, progress)
+    return rare_event.run(scenario, run_dir, progress=progress).table()
 
 
 @pytest.fixture(scope="module")
@@ -73,9 +74,32 @@ def test_a_run_writes_its_files_and_its_answer(whole):
 
 
 def _levels(run_dir):
-    from tmem.rare_event import load_levels
-
     return load_levels(run_dir)
+
+
+def test_the_result_answers_along_its_curve(whole):
+    """``probability(t)`` reads the stored levels: at the run's threshold the table's last
+    row; lower, the estimate of the first level that reached it; beyond every level's
+    reach, a bound no smaller than the estimate; and it names its most probable failure
+    by field, the failure of least |u| among the evaluations."""
+    run_dir, table = whole
+    result = Result.load(run_dir)
+    last = table.iloc[-1]
+    answer = result.answer
+    assert answer.state == ESTIMATE and answer.probability == last["probability"]
+    assert (answer.ci_low, answer.ci_high, answer.evaluations) == (
+        last["ci_low"], last["ci_high"], last["evaluations"])  # fmt: skip
+    lower = float(table["threshold"].iloc[1])
+    levels = [lv for lv in result.levels]
+    first = next(i for i, lv in enumerate(levels) if subset.reached(lv, lower, 0.1))
+    p, cov = subset.estimate(levels[: first + 1], lower, 0.1)
+    assert (result.probability(lower).probability, result.probability(lower).cov) == (p, cov)
+    beyond = result.probability(10 * last["threshold"])
+    assert beyond.state == "bound" and np.isnan(beyond.probability) and beyond.ci_high > 0
+    samples = pd.read_parquet(run_dir / "samples.parquet")
+    fails = samples[samples["y"] > 1.8e5]
+    norms = np.linalg.norm(np.stack(fails["u"].to_numpy()), axis=1)
+    assert result.failure.norm == pytest.approx(norms.min(), rel=1e-12)
 
 
 def test_an_interrupted_run_resumes_to_the_same_bits_on_one_thread(whole, tmp_path, monkeypatch):
@@ -102,9 +126,15 @@ def test_an_interrupted_run_resumes_to_the_same_bits_on_one_thread(whole, tmp_pa
     pd.testing.assert_frame_equal(same, pd.read_parquet(whole[0] / "samples.parquet"))
 
 
-def test_a_threshold_below_the_median_is_refused_after_level_0(tmp_path):
-    with pytest.raises(ConfigError, match=r"rare_event.threshold=10000.0: is on the wrong side"):
-        study(tmp_path, "rare_event.threshold=1e4")
+def test_a_threshold_below_the_median_answers_at_least_half_after_level_0(tmp_path):
+    """Level 0 alone answers a threshold on the wrong side of the median: its plain
+    fraction beyond it, >= 0.5, stated as such."""
+    table = study(tmp_path, "rare_event.threshold=1e4")
+    result = Result.load(tmp_path)
+    answer = result.answer
+    assert len(table) == 1 and answer.state == AT_LEAST_HALF == table["answer"].iloc[-1]
+    assert answer.probability == result.levels[0].fraction_above(1e4) >= 0.5
+    assert "at least 0.5" in answer.text(result.settings, result.confidence)
 
 
 @pytest.mark.parametrize(

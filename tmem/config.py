@@ -178,7 +178,7 @@ class SensitivityConfig:
 
 @dataclass
 class RareEventConfig:
-    """A rare-event study (:mod:`tmem.rare_event`): ``P(metric beyond threshold)`` by
+    """A rare-event study (:mod:`tmem.studies.rare_event`): ``P(metric beyond threshold)`` by
     subset simulation; ``compare`` is the run directory of a plain study to draw over."""
 
     metric: str = MISSING

@@ -22,14 +22,12 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 import tmem
+from tmem import studies
 from tmem.config import register
 from tmem.errors import TmemError, TmemWarning
 from tmem.grid import grid_point
-from tmem.report import console_table
 from tmem.scenario import Scenario
-from tmem.sobol import SAMPLE_KEY
 from tmem.store import check_writable
-from tmem.study import prepare, run_study
 
 #: Hydra's flags that print something instead of running a study.
 INFO_FLAGS = ("--cfg", "-c", "--info", "-i", "--help", "-h", "--hydra-help", "--resolve",
@@ -44,16 +42,11 @@ CHECKED: dict[str, Scenario] = {}
 def main(cfg: DictConfig) -> None:
     hc = HydraConfig.get()
     run_dir = hc.runtime.output_dir
+    kind = studies.of(OmegaConf.to_container(cfg))
     try:
         point = grid_point(list(hc.overrides.task), cfg)
         scenario = CHECKED.get(OmegaConf.to_yaml(cfg)) or Scenario.from_config(cfg)
-        if scenario.rare_event is not None:
-            from tmem.rare_event import run_rare_event
-
-            table = run_rare_event(scenario, run_dir)
-            print(rare_event_lines(table, scenario, run_dir))
-            return
-        summary = run_study(scenario, run_dir, point)
+        result = kind.run(scenario, run_dir, point)
     except TmemError as err:
         # Hydra made the run directory; a refused run leaves none behind.
         if str(Path(run_dir).absolute()) not in EXISTED and not any(Path(run_dir).iterdir()):
@@ -61,30 +54,10 @@ def main(cfg: DictConfig) -> None:
         print(f"tmem: error: {err}", file=sys.stderr)
         sys.exit(2)
     except KeyboardInterrupt:
-        what = "levels" if cfg.rare_event is not None else "batches"
-        print(f"\ntmem: interrupted; the finished {what} are stored in {run_dir}: rerun the "
-              "same command to resume", file=sys.stderr)  # fmt: skip
+        print(f"\ntmem: interrupted; the finished {kind.UNIT} are stored in {run_dir}: rerun "
+              "the same command to resume", file=sys.stderr)  # fmt: skip
         sys.exit(130)
-    n = scenario.n_realisations
-    if not scenario.outputs.reports:  # a sensitivity sample: the study reports at its end
-        sample = scenario.config["sensitivity"]["sample"]
-        print(f"tmem: {n} realisations of {SAMPLE_KEY}={sample} in {run_dir}")
-        return
-    print(console_table(summary, scenario.statistics.confidence))
-    print(f"\n{n} realisations; results in {run_dir} (report.md, recording.rrd)")
-    print(f"open the recording with: rerun {Path(run_dir) / 'recording.rrd'}")
-
-
-def rare_event_lines(table, scenario, run_dir) -> str:
-    """What a finished rare-event study prints: the levels and the answer."""
-    from tmem.report import rare_event_answer
-
-    answer = rare_event_answer(table, scenario.rare_event, scenario.statistics.confidence)
-    return (
-        f"{table.to_string(index=False)}\n\n{answer}; {int(table['evaluations'].iloc[-1])} "
-        f"evaluations\nresults in {run_dir} (rare_event.csv, report.md, recording.rrd)\n"
-        f"open the recording with: rerun {Path(run_dir) / 'recording.rrd'}"
-    )
+    print(result.lines(run_dir))
 
 
 def show_warning(message, category, filename, lineno, file=None, line=None):
@@ -174,12 +147,7 @@ def check_overrides(argv: list[str]) -> None:
         check_writable(run_dir, key)
         # A sweep's jobs check their own directories (a +sweep= grid is not in argv).
         scenario = Scenario.from_config(cfg)
-        if scenario.rare_event is not None:
-            from tmem.rare_event import check_resumable
-
-            check_resumable(Path(run_dir), scenario.config)
-        else:
-            prepare(scenario, run_dir, grid_point(overrides, cfg))
+        studies.of(scenario.config).check(scenario, run_dir, grid_point(overrides, cfg))
         CHECKED[OmegaConf.to_yaml(cfg)] = scenario
     except TmemError as err:
         print(f"tmem: error: {err}", file=sys.stderr)

@@ -107,79 +107,6 @@ class Statistics:
 
 
 @dataclass(frozen=True)
-class RareEvent:
-    """``rare_event.*``, checked: failure is ``sign * metric > sign * threshold``
-    (``sign = -1`` for a minimum such as ``contact_force_min``)."""
-
-    metric: str
-    threshold: float
-    p0: float
-    n: int
-    max_levels: int
-    compare: Path | None
-
-    @property
-    def sign(self) -> float:
-        return -1.0 if self.metric.endswith("_min") or "_min_" in self.metric else 1.0
-
-    @property
-    def beyond(self) -> str:
-        return "below" if self.sign < 0 else "above"
-
-    @property
-    def t(self) -> float:
-        """The threshold on the response ``y = sign * metric``."""
-        return self.sign * self.threshold
-
-    @classmethod
-    def from_config(cls, cfg, model: Model, irregularity) -> RareEvent | None:
-        """``cfg.rare_event`` checked against the model's metrics and the irregularity
-        (None where the config has no rare-event study)."""
-        if cfg.get("rare_event") is None:
-            return None
-        r = cfg.rare_event
-        names = metric_names(model.n_wheels, model.n_cars)
-        if r.metric not in names:
-            raise ConfigError("rare_event.metric", r.metric, f"must be one of {', '.join(names)}")
-        if not np.isfinite(r.threshold):
-            raise ConfigError("rare_event.threshold", r.threshold, "must be a finite number")
-        if not 0.0 < r.p0 <= 0.5:
-            raise ConfigError("rare_event.p0", r.p0, "must be in (0, 0.5]")
-        seeds = r.n_per_level * r.p0
-        if abs(seeds - round(seeds)) > 1e-9 or round(seeds) < 2:
-            raise ConfigError(
-                "rare_event.n_per_level",
-                r.n_per_level,
-                f"N p0 = {seeds:g} (p0 = {r.p0:g}) must be a whole number >= 2: the chains "
-                "of a level",
-            )
-        if r.max_levels < 1:
-            raise ConfigError("rare_event.max_levels", r.max_levels, "must be >= 1")
-        if not isinstance(irregularity, RandomIrregularity):
-            raise ConfigError(
-                "irregularity",
-                cfg.irregularity.type,
-                "a rare-event study needs a random irregularity (a spectrum): with none or a "
-                "measured profile every passage is the same",
-            )
-        compare = None
-        if r.compare is not None:
-            compare = Path(r.compare)
-            if not (compare / "realisations.parquet").is_file():
-                raise ConfigError(
-                    "rare_event.compare", r.compare, "must be a finished study's run directory"
-                )
-        return cls(
-            r.metric,
-            float(r.threshold),
-            float(r.p0),
-            int(r.n_per_level),
-            int(r.max_levels),
-            compare,
-        )
-
-
-@dataclass(frozen=True)
 class Outputs:
     """What a study's summary, report and recording need from its scenario: the
     statistics, the scenario in a few Markdown lines, and the sensitivity design the job
@@ -239,7 +166,6 @@ class Scenario:
     record: tuple[int, ...]
     frames: int
     config: dict
-    rare_event: RareEvent | None = None
 
     @classmethod
     def from_config(cls, cfg: DictConfig) -> Scenario:
@@ -279,7 +205,6 @@ class Scenario:
             record=record,
             frames=count(cfg, "frames", 0),
             config=OmegaConf.to_container(cfg, resolve=True),
-            rare_event=RareEvent.from_config(cfg, model, irr),
         )
         scenario.profiles(scenario.seed, [])  # the irregularity covers the run
         if scenario.outputs.design is not None:

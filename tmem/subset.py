@@ -19,7 +19,7 @@ one call of ``evaluate`` per chain step, with every chain's candidate.
 Random numbers: chain ``j`` of level ``i`` draws its ``xi`` in order from the stream
 ``(seed, STREAM_TAG, i, j)``, step after step, so a run is the same whatever the batch
 size of ``evaluate``; level 0's ``u`` is the caller's (a study's realisations
-``0 .. N - 1``). No engine and no config: :mod:`tmem.rare_event` brings both.
+``0 .. N - 1``). No engine and no config: :mod:`tmem.studies.rare_event` brings both.
 """
 
 from __future__ import annotations

@@ -31,10 +31,10 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 import tmem  # noqa: E402
-from tmem.errors import ConfigError  # noqa: E402
-from tmem.rare_event import run_rare_event  # noqa: E402
 from tmem.scenario import Scenario  # noqa: E402
 from tmem.store import read_config, without  # noqa: E402
+from tmem.studies import rare_event  # noqa: E402
+from tmem.studies.rare_event import AT_LEAST_HALF, BOUND, Result  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 #: Track quality -> its irregularity overrides: Gaussian amplitudes (SPEC 6), and the
@@ -68,19 +68,18 @@ def overrides(quality: str, speed: float, args, extra: list[str]) -> list[str]:
             *extra]  # fmt: skip
 
 
-def answer(table: pd.DataFrame) -> dict:
-    """The last row of a run's rare_event.csv: the estimate where the threshold was
-    reached, else only its upper bound (``P`` NaN, ``ci_low`` 0)."""
-    last = table.iloc[-1]
-    if last["reached"]:
-        return {"answer": "estimate", "P": last["probability"], "cov": last["cov"],
-                "ci_low": last["ci_low"], "ci_high": last["ci_high"]}  # fmt: skip
-    return {"answer": "below", "P": np.nan, "cov": np.nan, "ci_low": 0.0,
-            "ci_high": last["ci_high"]}  # fmt: skip
-
-
-#: The row of a run whose level 0 has the limit below its median: P >= 0.5.
-AT_LEAST_HALF = {"answer": "at least", "P": 0.5, "cov": np.nan, "ci_low": 0.5, "ci_high": 1.0}
+def answer(result: Result) -> dict:
+    """A run's answer as a row: the estimate where the threshold was reached; else only
+    its upper bound (``P`` NaN, ``ci_low`` 0); where the limit lies below level 0's
+    median, ``P >= 0.5`` (``P`` 0.5, interval [0.5, 1])."""
+    a = result.answer
+    row = {"answer": "estimate", "P": a.probability, "cov": a.cov, "ci_low": a.ci_low,
+           "ci_high": a.ci_high}  # fmt: skip
+    if a.state == BOUND:
+        row.update(answer="below", P=np.nan, cov=np.nan, ci_low=0.0)
+    elif a.state == AT_LEAST_HALF:
+        row.update(answer="at least", P=0.5, cov=np.nan, ci_low=0.5, ci_high=1.0)
+    return {**row, "evaluations": a.evaluations}
 
 
 def run_one(quality: str, speed: float, args, extra: list[str]) -> dict:
@@ -89,33 +88,19 @@ def run_one(quality: str, speed: float, args, extra: list[str]) -> dict:
     run of the same config is read, not run again."""
     run_dir = args.runs / f"{quality}_{speed:g}"
     start = time.monotonic()
-    spent, done, half = (run_dir / name for name in ("seconds.txt", "rare_event.csv", "half.txt"))
+    spent = run_dir / "seconds.txt"
     before = float(spent.read_text()) if spent.exists() else 0.0
     print(f"== {quality} at {speed:g} km/h: {run_dir}", flush=True)
     scenario = Scenario.from_config(tmem.load_config(overrides(quality, speed, args, extra)))
-    if spent.exists() and read_config(run_dir) == without(scenario.config, ("hydra",)):
-        if half.exists():
-            return {**AT_LEAST_HALF, "evaluations": args.n, "seconds": before}
-        if done.exists():
-            table = pd.read_csv(done)
-            return {**answer(table), "evaluations": int(table["evaluations"].iloc[-1]),
-                    "seconds": before}  # fmt: skip
-    try:
-        table = run_rare_event(scenario, run_dir, progress=not args.quiet)
-    except ConfigError as err:  # the limit below level 0's median
-        if err.key != "rare_event.threshold":
-            raise
-        print(f"   {err}", flush=True)
-        half.write_text(f"{err}\n")
-        table = None
+    finished = (run_dir / "rare_event.csv").exists() and spent.exists()
+    if finished and read_config(run_dir) == without(scenario.config, ("hydra",)):
+        return {**answer(Result.load(run_dir)), "seconds": before}
+    row = answer(rare_event.run(scenario, run_dir, progress=not args.quiet))
     seconds = round(before + time.monotonic() - start, 1)
     spent.write_text(f"{seconds}\n")
-    if table is None:
-        return {**AT_LEAST_HALF, "evaluations": args.n, "seconds": seconds}
-    row = answer(table)
     print(f"   P = {row['P']:.3g} [{row['ci_low']:.3g}, {row['ci_high']:.3g}] in {seconds:.0f} s",
           flush=True)  # fmt: skip
-    return {**row, "evaluations": int(table["evaluations"].iloc[-1]), "seconds": seconds}
+    return {**row, "seconds": seconds}
 
 
 def bracket(values, target: float) -> int:

@@ -36,9 +36,9 @@ import pandas as pd
 
 import tmem
 from tmem import subset
-from tmem.rare_event import Evaluator, load_levels, merge_runs, most_probable_failure
 from tmem.scenario import Scenario
 from tmem.stats import wilson_interval
+from tmem.studies.rare_event import BOUND, Evaluator, Result, merge_runs
 
 HERE = Path(__file__).resolve().parent
 SHORT = ["speed_kmh=400", "simulation.travel=20"]  # extra overrides may replace these
@@ -110,16 +110,16 @@ def importance(args, overrides: list[str], shift: str) -> dict:
     ``u``, may fall between them."""
     run_dir = args.runs / "ss_400_short_deep"
     scenario = Scenario.from_config(tmem.load_config(overrides))
-    settings = scenario.rare_event
-    levels = load_levels(run_dir)
+    result = Result.load(run_dir)
+    settings, levels = result.settings, result.levels
     if shift == "least":
-        mu = most_probable_failure(levels, settings.t)[3]
+        mu = result.failure.u
     else:
         mu = levels[-1].u[levels[-1].y > settings.t].mean(axis=0)
     evaluate = Evaluator(scenario, settings, scenario.stream({}))
     start = time.monotonic()
     p, cov, table = subset.importance_sampling(evaluate, mu, settings.t, args.is_n)
-    lo, hi = subset.interval(p, cov, 0.95)
+    lo, hi = subset.interval(p, cov, result.confidence)
     table.to_parquet(args.runs / f"is_400_short_deep_{shift}.parquet", index=False)
     return {"shift": shift, "threshold": settings.threshold, "probability": p, "cov": cov,
             "ci_low": lo, "ci_high": hi, "evaluations": args.is_n,
@@ -132,22 +132,13 @@ def last(run_dir: Path) -> pd.Series:
 
 
 def at(run_dir: Path, threshold: float) -> dict:
-    """P beyond ``threshold`` from a run's levels: from the first level with ``N p0``
-    states beyond it (its exceedance curve there). Where no level has, ``reached`` is
-    False and ``bound`` is the upper 95 % bound of reaching the last level times the upper
-    Wilson bound of its fraction beyond ``threshold``."""
-    levels = load_levels(run_dir)
-    first = [i for i, lv in enumerate(levels) if subset.reached(lv, threshold, 0.1)]
-    reached = bool(first)
-    levels = levels[: first[0] + 1] if first else levels
-    p, cov = subset.estimate(levels, threshold, 0.1)
-    lo, hi = subset.interval(p, cov, 0.95)
-    top = levels[-1]
-    reach, cov2 = subset.reach(levels[:-1], 0.1)
-    k = int(np.count_nonzero(top.y > threshold))
-    bound = subset.interval(reach, np.sqrt(cov2), 0.95)[1] * wilson_interval(k, top.n)[1]
-    return {"P": p, "cov": cov, "ci_low": lo, "ci_high": hi, "reached": reached,
-            "bound": np.nan if reached else bound}  # fmt: skip
+    """P beyond ``threshold`` from a run's stored levels (:meth:`Result.probability`):
+    ``reached`` False where no level has ``N p0`` states beyond it, and then ``bound``
+    its upper bound (the estimate's columns NaN)."""
+    a = Result.load(run_dir).probability(threshold)
+    bound = a.ci_high if a.state == BOUND else np.nan
+    return {"P": a.probability, "cov": a.cov, "ci_low": a.ci_low, "ci_high": a.ci_high,
+            "reached": a.state != BOUND, "bound": bound}  # fmt: skip
 
 
 def report(args) -> None:

@@ -92,7 +92,7 @@ def _scalars(rec, path: str, indexes, values, names=None, colours=None) -> None:
         rec.log(path, rr.SeriesLines(names=names, colors=colours), static=True)
 
 
-def _markdown(frame: pd.DataFrame) -> str:
+def markdown_table(frame: pd.DataFrame) -> str:
     cols = list(frame.columns)
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for row in frame.itertuples(index=False):
@@ -102,7 +102,7 @@ def _markdown(frame: pd.DataFrame) -> str:
     return "\n".join(lines)
 
 
-def _save(path: Path, log, blueprint) -> Path:
+def save_recording(path: Path, log, blueprint) -> Path:
     """Log into a fresh recording with ``blueprint`` as its default layout and write it
     to ``path`` atomically."""
 
@@ -127,7 +127,7 @@ def _histogram(values: np.ndarray) -> rr.BarChart:
     return rr.BarChart(counts, abscissa=0.5 * (edges[:-1] + edges[1:]), widths=np.diff(edges))
 
 
-def _md_text(text: str) -> rr.TextDocument:
+def text_document(text: str) -> rr.TextDocument:
     return rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN)
 
 
@@ -143,18 +143,18 @@ def write_study_recording(run_dir, rows, summary, point: dict, confidence: float
     metrics = [m for m in HEADLINE if m in rows.columns]
 
     def log(rec):
-        _log_records(rec, records, frames, samples, scene)
+        log_records(rec, records, frames, samples, scene)
         _log_distributions(rec, rows, metrics, confidence)
         title = "tmem study" + (f" at {point}" if point else "")
         lines = [f"# {title}", ""]
         if scene is not None:
             lines += [*scene[0]["description"], f"- {len(rows)} realisations", ""]
-        lines.append(_markdown(_headline_table(summary, confidence)))
+        lines.append(markdown_table(_headline_table(summary, confidence)))
         lines += ["", "Every statistic of every metric: `summary.csv` (SI units)."]
-        rec.log("summary", _md_text("\n".join(lines)), static=True)
+        rec.log("summary", text_document("\n".join(lines)), static=True)
 
-    blueprint = _study_blueprint(sorted(records), frames, samples, metrics, scene)
-    return _save(Path(run_dir) / "recording.rrd", log, blueprint)
+    blueprint = study_blueprint(sorted(records), frames, samples, metrics, scene)
+    return save_recording(Path(run_dir) / "recording.rrd", log, blueprint)
 
 
 def _headline_table(summary: pd.DataFrame, confidence: float) -> pd.DataFrame:
@@ -364,7 +364,7 @@ def _log_distributions(rec, rows: pd.DataFrame, metrics: list[str], confidence: 
             )
 
 
-def _study_blueprint(
+def study_blueprint(
     recorded, frames, samples, metrics, scene, title=None, extra=()
 ) -> rrb.Blueprint:
     """Opens on the moving track and the summary (and the ``extra`` views); the time
@@ -456,8 +456,8 @@ def _study_blueprint(
     )
 
 
-# -- a rare-event study -------------------------------------------------------------------
-def _log_records(rec, records, frames, samples, scene, labels=None) -> None:
+# -- the records of any study ----------------------------------------------------------
+def log_records(rec, records, frames, samples, scene, labels=None) -> None:
     """The time series, moving track and irregularity of every record of a store; the
     series named after ``labels[r]`` where given."""
     for r, series in sorted(records.items()):
@@ -467,36 +467,6 @@ def _log_records(rec, records, frames, samples, scene, labels=None) -> None:
             _log_track(rec, r, frames[r], series, scene)
         if r in samples:
             _log_irregularity(rec, r, samples[r], scene)
-
-
-def write_rare_event_recording(run_dir, table: pd.DataFrame, settings, picks: dict) -> Path:
-    """``recording.rrd`` of a rare-event run: its recorded passages (``picks``: label ->
-    (description, u)), opening on the most probable failure, the exceedance curve
-    (``exceedance``, the report's figure) and the levels (``summary``)."""
-    run_dir = Path(run_dir)
-    store = Store.open(run_dir)
-    records = store.recorded()
-    frames = store.recorded_extra("frames")
-    samples = store.recorded_extra("irregularity")
-    scene = store.scene()
-    figure = run_dir / "figures" / "exceedance.png"
-
-    def log(rec):
-        labels = {k: f"record {k}" for k in records}
-        _log_records(rec, records, frames, samples, scene, labels)
-        rec.log("exceedance", rr.EncodedImage(path=figure), static=True)
-        lines = [f"# P({settings.metric} {settings.beyond} {settings.threshold:g})", ""]
-        if scene is not None:
-            lines += [*scene[0]["description"], ""]
-        lines += [_markdown(table), ""]
-        lines += [f"- record {k}: {text}" for k, (text, _) in sorted(picks.items())]
-        rec.log("summary", _md_text("\n".join(lines)), static=True)
-
-    recorded = sorted(records)
-    title = picks[recorded[0]][0].split(":")[0] if recorded else None
-    curve = rrb.Spatial2DView(origin="exceedance", name="exceedance curve (log P)")
-    blueprint = _study_blueprint(recorded, frames, samples, [], scene, title, [curve])
-    return _save(run_dir / "recording.rrd", log, blueprint)
 
 
 # -- a sweep ------------------------------------------------------------------------------
@@ -578,13 +548,13 @@ def write_sweep_recording(
                 values = frame[m].to_numpy(dtype=float) * HEADLINE[m][0]
                 rec.log(f"histograms/{m}/{_entity(curve)}", _histogram(values))
         shown = table[["job", *params, "n"]] if "n" in table.columns else table[["job", *params]]
-        text = "# tmem sweep\n\n" + _markdown(shown)
+        text = "# tmem sweep\n\n" + markdown_table(shown)
         if key is not None:
             text += (
                 f"\n\nCurves: mean and {level} interval against `{key}` (timeline "
                 f"`{timeline}`); scrub it to see each point's histograms."
             )
-        rec.log("grid", _md_text(text), static=True)
+        rec.log("grid", text_document(text), static=True)
 
     span = max(int(x.max() - x.min()), 1) if len(x) else 1
     lo, hi = (int(x.min()) - span // 20, int(x.max()) + span // 20) if len(x) else (0, 1)
@@ -630,4 +600,4 @@ def write_sweep_recording(
         rrb.BlueprintPanel(state="collapsed"),
         rrb.SelectionPanel(state="collapsed"),
     )
-    return _save(Path(sweep_dir) / "sweep.rrd", log, blueprint)
+    return save_recording(Path(sweep_dir) / "sweep.rrd", log, blueprint)

@@ -1,0 +1,82 @@
+"""A plain study: ``n_realisations`` realisations of one scenario in batches, stored as
+they finish (a rerun resumes), then summarised (SPEC 7 statistics with intervals),
+reported and recorded (:mod:`tmem.study`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from tmem.report import console_table
+from tmem.scenario import Outputs
+from tmem.studies import sweep
+from tmem.study import prepare, run_study, write_outputs
+
+#: A plain study has no config section of its own.
+SECTION = None
+#: What a run stores as it goes (the interrupted run's message names them).
+UNIT = "batches"
+
+
+@dataclass(frozen=True)
+class Summary:
+    """A study's summary: one row per metric and statistic (``summary.parquet``), the
+    number of realisations and the confidence of the intervals."""
+
+    table: pd.DataFrame
+    n: int
+    confidence: float
+
+    @classmethod
+    def of(cls, table: pd.DataFrame, confidence: float) -> Summary:
+        return cls(table, int(table["n"].max()), confidence)
+
+    @classmethod
+    def load(cls, run_dir) -> Summary:
+        """The summary stored in ``run_dir``."""
+        table = pd.read_parquet(Path(run_dir) / "summary.parquet")
+        return cls.of(table, Outputs.stored(run_dir).statistics.confidence)
+
+    def console(self) -> str:
+        """The headline metrics with their units and intervals, as the console shows
+        them."""
+        return console_table(self.table, self.confidence)
+
+    def lines(self, run_dir) -> str:
+        """What a finished study prints."""
+        return (f"{self.console()}\n\n{self.n} realisations; results in {run_dir} "
+                f"(report.md, recording.rrd)\nopen the recording with: rerun "
+                f"{Path(run_dir) / 'recording.rrd'}")  # fmt: skip
+
+
+def check(scenario, run_dir, point: dict | None = None) -> None:
+    """Everything a study checks before it writes: its size, the run directory."""
+    prepare(scenario, run_dir, point)
+
+
+def run(scenario, run_dir, point: dict | None = None, progress: bool = True) -> Summary:
+    """Run (or resume) the study of ``scenario`` at grid ``point`` in ``run_dir``."""
+    table = run_study(scenario, run_dir, point, progress)
+    return Summary.of(table, scenario.statistics.confidence)
+
+
+def summarise(run_dir) -> str:
+    """Rebuild a study's summary, report and recording from its batches."""
+    outputs = Outputs.stored(run_dir)
+    summary = Summary.of(write_outputs(run_dir, outputs), outputs.statistics.confidence)
+    return f"{summary.console()}\n\nrebuilt {run_dir}/summary.csv and report.md"
+
+
+def merge(out, run_dirs) -> str:
+    """Merge the shards of one study (:mod:`tmem.shards`) into the run directory ``out``."""
+    from tmem.shards import merge as merge_shards
+
+    table = merge_shards(out, run_dirs)
+    summary = Summary.of(table, Outputs.stored(out).statistics.confidence)
+    return (f"{summary.console()}\n\nmerged {len(run_dirs)} shards into {out} "
+            "(summary.csv, report.md)")  # fmt: skip
+
+
+gather = sweep.gather

@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 from shapes import TINY
 
-from tmem.sobol import Design
+from tmem.studies.sobol import Design
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -17,7 +17,7 @@ from tmem.experiment import first_point
 from tmem.report import console_table
 from tmem.scenario import Scenario
 from tmem.sensitivity import arguments
-from tmem.sobol import SAMPLE_KEY
+from tmem.studies.sobol import SAMPLE_KEY
 
 ROOT = Path(__file__).resolve().parent.parent
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]

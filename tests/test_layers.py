@@ -27,7 +27,6 @@ ALLOWED = {
         "tmem.irregularity.synthesis",
     },  # fmt: skip
     "tmem.config": {"tmem.errors"},
-    "tmem.sobol": {"tmem.errors"},
     "tmem.store": {"tmem.errors", "tmem.result"},
     "tmem.scenario": {
         "tmem.errors",
@@ -38,7 +37,6 @@ ALLOWED = {
         "tmem.solve.plan",
         "tmem.config",
         "tmem.store",
-        "tmem.sobol",
     },  # fmt: skip
     "tmem.report": {"tmem.stats", "tmem.metrics", "tmem.scenario", "tmem.store"},
     "tmem.viz": {"tmem.stats", "tmem.metrics", "tmem.result", "tmem.store"},
@@ -56,13 +54,13 @@ ALLOWED = {
     "tmem.shards": {"tmem.errors", "tmem.store", "tmem.study"},
     "tmem.subset": set(),
     "tmem.studies": {
+        "tmem.config",
         "tmem.errors",
         "tmem.irregularity",
         "tmem.metrics",
         "tmem.report",
         "tmem.scenario",
         "tmem.shards",
-        "tmem.sobol",
         "tmem.stats",
         "tmem.store",
         "tmem.study",
@@ -77,7 +75,7 @@ ALLOWED = {
 ENTRY = ("tmem", "tmem.experiment", "tmem.sensitivity", "tmem.summarise")
 #: Modules that may import Hydra or OmegaConf (read a config).
 CONFIG_READERS = {"tmem", "tmem.experiment", "tmem.sensitivity", "tmem.config", "tmem.scenario",
-                  "tmem.sobol", "tmem.grid", "tmem.sweep"}  # fmt: skip
+                  "tmem.studies.sobol", "tmem.grid", "tmem.sweep"}  # fmt: skip
 
 
 def modules():
@@ -120,9 +118,8 @@ def test_module_imports_only_lower_layers(name, tree):
     assert not bad, f"{name} imports {sorted(bad)}; {rule} may import {sorted(ALLOWED[rule])}"
 
 
-#: Where a study kind may be named: its own modules, the schema, the Sobol command (and
-#: the Sobol design, until it moves into tmem/studies/sobol.py).
-KIND_MODULES = ("tmem.studies", "tmem.config", "tmem.sensitivity", "tmem.sobol")
+#: Where a study kind may be named: its own modules, the schema, the Sobol command.
+KIND_MODULES = ("tmem.studies", "tmem.config", "tmem.sensitivity")
 KIND_NAME = re.compile(r"rare_?event|sobol|sensitivity", re.I)
 
 
@@ -146,9 +143,9 @@ def identifiers(tree) -> list[str]:
 
 
 def test_no_module_outside_the_study_kinds_names_one():
-    """Only the registry dispatches on a study's kind: elsewhere in tmem a study kind is
-    named by no identifier but the scenario's Sobol sample, which the gate applies."""
+    """Only the registry dispatches on a study's kind: elsewhere in tmem no identifier
+    (name, attribute, import, definition) names one (at most 3, the issue's bound)."""
     found = {name: [i for i in identifiers(tree) if KIND_NAME.search(i)]
              for name, tree in modules() if not within(name, KIND_MODULES)}  # fmt: skip
     found = {name: ids for name, ids in found.items() if ids}
-    assert sum(map(len, found.values())) <= 5, found
+    assert sum(map(len, found.values())) <= 3, found

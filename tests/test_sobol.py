@@ -6,9 +6,10 @@ import pytest
 from omegaconf import OmegaConf
 
 import tmem
+from tmem import studies
 from tmem.errors import ConfigError, TmemError
 from tmem.scenario import Scenario
-from tmem.sobol import SAMPLE_KEY, Design, apply, design, indices, outputs
+from tmem.studies.sobol import SAMPLE_KEY, Design, apply, design, indices, outputs
 
 SOBOL = ["+study=sobol"]
 
@@ -53,9 +54,11 @@ def test_a_sample_sets_its_parameters_and_nothing_else():
         assert lo <= value <= hi
         assert OmegaConf.select(out, key) == value
     assert OmegaConf.select(cfg, "track.pad.k") == 60e6  # the config itself is kept
-    sc = Scenario.from_config(cfg)
+    # The registry builds a sample's scenario at its parameters; the gate alone does not.
+    sc = studies.scenario(cfg)
+    assert studies.of(cfg) is studies.sobol
     assert sc.config["track"]["pad"]["k"] == row[0] and sc.model.track.params.pad.k == row[0]
-    assert not sc.outputs.reports and sc.outputs.design == d
+    assert Scenario.from_config(cfg).model.track.params.pad.k == 60e6
     # Each job computes the same design: the scramble depends on the seed alone.
     assert np.array_equal(design(tmem.load_config([*SOBOL, f"{SAMPLE_KEY}=7"])).samples(),
                           d.samples())  # fmt: skip
@@ -86,14 +89,14 @@ def test_a_sample_sets_its_parameters_and_nothing_else():
 def test_bad_designs_name_the_key(override, key, says):
     cfg = tmem.load_config([*SOBOL, override])
     with pytest.raises(ConfigError, match=says) as err:
-        Scenario.from_config(cfg)
+        studies.scenario(cfg)
     assert str(err.value).startswith(f"{key}=")
 
 
 def test_a_sampled_value_out_of_a_keys_range_is_refused_by_that_key():
     cfg = tmem.load_config([*SOBOL, "sensitivity.parameters={track.pad.k:[-2e6,-1e6]}"])
     with pytest.raises(ConfigError, match="track.pad.k="):
-        Scenario.from_config(cfg)
+        studies.scenario(cfg)
 
 
 def test_a_parameter_set_to_null_is_not_varied():
@@ -112,7 +115,7 @@ def test_the_speed_can_be_a_parameter_and_any_metric_an_output():
     d = design(cfg)
     assert d.keys[-1] == "speed_kmh" and d.n_samples == 64 * 9
     assert d.outputs == ("unloading_rate", "subgrade_stress_max")
-    sc = Scenario.from_config(cfg)
+    sc = studies.scenario(cfg)
     assert sc.config["speed_kmh"] == d.samples()[3, -1]
     table = pd.DataFrame({SAMPLE_KEY: [1, 0], "n": 4})
     for k, name in enumerate(d.outputs):

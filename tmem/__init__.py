@@ -118,7 +118,9 @@ def simulate_batch(cfg: DictConfig | Scenario, realisations):
 
 
 def _scenario(cfg) -> Scenario:
-    return cfg if isinstance(cfg, Scenario) else Scenario.from_config(cfg)
+    from tmem import studies
+
+    return cfg if isinstance(cfg, Scenario) else studies.scenario(cfg)
 
 
 def _is_sampled(profile) -> bool:

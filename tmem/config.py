@@ -166,7 +166,7 @@ class StatisticsConfig:
 
 @dataclass
 class SensitivityConfig:
-    """A Sobol sensitivity study (:mod:`tmem.sobol`): ``parameters`` maps config keys to
+    """A Sobol sensitivity study (:mod:`tmem.studies.sobol`): ``parameters`` maps config keys to
     ``[low, high]`` (null: not varied); ``outputs`` are the metrics analysed; ``sample``
     is the design row a job runs."""
 

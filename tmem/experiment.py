@@ -42,10 +42,10 @@ CHECKED: dict[str, Scenario] = {}
 def main(cfg: DictConfig) -> None:
     hc = HydraConfig.get()
     run_dir = hc.runtime.output_dir
-    kind = studies.of(OmegaConf.to_container(cfg))
+    kind = studies.of(cfg)
     try:
         point = grid_point(list(hc.overrides.task), cfg)
-        scenario = CHECKED.get(OmegaConf.to_yaml(cfg)) or Scenario.from_config(cfg)
+        scenario = CHECKED.get(OmegaConf.to_yaml(cfg)) or kind.scenario(cfg)
         result = kind.run(scenario, run_dir, point)
     except TmemError as err:
         # Hydra made the run directory; a refused run leaves none behind.
@@ -146,8 +146,9 @@ def check_overrides(argv: list[str]) -> None:
         key, run_dir = run_directory(argv, overrides)
         check_writable(run_dir, key)
         # A sweep's jobs check their own directories (a +sweep= grid is not in argv).
-        scenario = Scenario.from_config(cfg)
-        studies.of(scenario.config).check(scenario, run_dir, grid_point(overrides, cfg))
+        kind = studies.of(cfg)
+        scenario = kind.scenario(cfg)
+        kind.check(scenario, run_dir, grid_point(overrides, cfg))
         CHECKED[OmegaConf.to_yaml(cfg)] = scenario
     except TmemError as err:
         print(f"tmem: error: {err}", file=sys.stderr)

@@ -20,7 +20,6 @@ from typing import Literal, get_args
 import numpy as np
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
-from tmem import sobol
 from tmem.config import check_keys
 from tmem.errors import ConfigError, TmemError, TmemWarning
 from tmem.grid import stream_seed
@@ -36,7 +35,6 @@ from tmem.irregularity import (
     check_dx,
 )
 from tmem.irregularity.synthesis import AMPLITUDES, METHODS, RULES
-from tmem.metrics import metric_names
 from tmem.model import Model
 from tmem.model.beam import Section
 from tmem.model.contact import TREADS, HertzContact, LinearContact
@@ -109,22 +107,14 @@ class Statistics:
 @dataclass(frozen=True)
 class Outputs:
     """What a study's summary, report and recording need from its scenario: the
-    statistics, the scenario in a few Markdown lines, and the sensitivity design the job
-    is a sample of (None for others). A sample writes no report or recording of its own:
-    its study reports the design as a whole, and a thousand per-sample reports would
-    cost more than the samples."""
+    statistics and the scenario in a few Markdown lines."""
 
     statistics: Statistics
     description: tuple[str, ...]
-    design: sobol.Design | None = None
 
     @classmethod
     def from_config(cls, cfg) -> Outputs:
-        return cls(statistics(cfg), describe(cfg), sobol.design(cfg))
-
-    @property
-    def reports(self) -> bool:
-        return self.design is None
+        return cls(statistics(cfg), describe(cfg))
 
     @classmethod
     def stored(cls, run_dir) -> Outputs:
@@ -169,11 +159,11 @@ class Scenario:
 
     @classmethod
     def from_config(cls, cfg: DictConfig) -> Scenario:
-        """Check ``cfg`` (a composed config) and build its scenario (at its sensitivity
-        sample's parameters, if it is one: :func:`tmem.sobol.apply`); a key that no part
-        of tmem reads is refused (:func:`tmem.config.check_keys`)."""
+        """Check ``cfg`` (a composed config) and build its scenario; a key that no part of
+        tmem reads is refused (:func:`tmem.config.check_keys`). A study kind that sets
+        values of the config (a Sobol sample's parameters) sets them before:
+        :func:`tmem.studies.scenario`."""
         check_keys(cfg)
-        cfg = sobol.apply(cfg)
         engine = choice(cfg, "engine", get_args(Engine))
         model, plan = build(cfg)
         irr = irregularity_source(cfg)
@@ -207,11 +197,6 @@ class Scenario:
             config=OmegaConf.to_container(cfg, resolve=True),
         )
         scenario.profiles(scenario.seed, [])  # the irregularity covers the run
-        if scenario.outputs.design is not None:
-            names = metric_names(model.n_wheels, model.n_cars)
-            # the reduction rate of the summary (thesis Eq. 7.1, from the means)
-            names += ["wheel_load_reduction_rate"] if model.n_wheels else []
-            sobol.check_outputs(scenario.outputs.design, names)
         return scenario
 
     @property

@@ -1,5 +1,5 @@
 """Command line: ``python -m tmem.sensitivity [hydra overrides]``: a Sobol sensitivity
-study of the track parameters (``conf/study/sobol.yaml``, :mod:`tmem.sobol`).
+study of the track parameters (``conf/study/sobol.yaml``, :mod:`tmem.studies.sobol`).
 
 It is the multirun ``python -m tmem.experiment +study=sobol -m
 sensitivity.sample=range(0,M)`` with ``M = N (D + 2)`` from the config: one job per sample
@@ -19,7 +19,7 @@ from omegaconf.errors import OmegaConfBaseException
 import tmem
 from tmem.errors import TmemError
 from tmem.experiment import INFO_FLAGS, cli, first_point
-from tmem.sobol import SAMPLE_KEY, design
+from tmem.studies.sobol import SAMPLE_KEY, design
 
 STUDY = "+study=sobol"
 

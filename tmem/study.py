@@ -294,10 +294,18 @@ def summary_table(rows: pd.DataFrame, point: dict, statistics: Statistics) -> pd
     return pd.DataFrame(table)
 
 
-def run_study(scenario: Scenario, run_dir, point: dict | None = None, progress: bool = True):
+def run_study(
+    scenario: Scenario,
+    run_dir,
+    point: dict | None = None,
+    progress: bool = True,
+    report: bool = True,
+):
     """Run (or resume) the study of ``scenario`` at grid ``point`` in ``run_dir``; returns
     the summary table. Everything is checked before anything is written to ``run_dir``,
-    and a run that fails before its first batch is stored leaves ``run_dir`` as it was."""
+    and a run that fails before its first batch is stored leaves ``run_dir`` as it was.
+    ``report``: write the report and the recording too (a Sobol sample does not: its
+    study reports the design as a whole)."""
     point = dict(point or {})
     runner = prepare(scenario, run_dir, point)
     store = Store.create(run_dir, scenario.config, point)
@@ -333,13 +341,13 @@ def run_study(scenario: Scenario, run_dir, point: dict | None = None, progress: 
     except TmemError:
         store.discard()
         raise
-    return write_outputs(run_dir, scenario.outputs)
+    return write_outputs(run_dir, scenario.outputs, report)
 
 
-def write_outputs(run_dir, outputs: Outputs | None = None) -> pd.DataFrame:
-    """Summary, report and recording (if ``outputs.reports``) of the stored rows of
-    ``run_dir`` (by its stored config unless ``outputs`` is given); returns the summary.
-    Rebuilds everything but the batches and the stored config."""
+def write_outputs(run_dir, outputs: Outputs | None = None, report: bool = True) -> pd.DataFrame:
+    """Summary, report and recording (with ``report``) of the stored rows of ``run_dir``
+    (by its stored config unless ``outputs`` is given); returns the summary. Rebuilds
+    everything but the batches and the stored config."""
     from tmem.report import write_study_report
     from tmem.viz.recording import write_study_recording
 
@@ -351,7 +359,7 @@ def write_outputs(run_dir, outputs: Outputs | None = None) -> pd.DataFrame:
         raise TmemError(f"{run_dir}: no finished batch to summarise")
     summary = summary_table(rows, point, outputs.statistics)
     store.write_results(rows, summary)
-    if outputs.reports:
+    if report:
         records = store.recorded()
         write_study_report(run_dir, rows, summary, point, outputs, records)
         confidence = outputs.statistics.confidence

@@ -43,11 +43,11 @@ from scipy.stats import norm  # noqa: E402
 
 import tmem  # noqa: E402
 from tmem.grid import grid_point  # noqa: E402
-from tmem.scenario import Outputs, Scenario  # noqa: E402
-from tmem.sobol import RESAMPLES, SAMPLE_KEY  # noqa: E402
-from tmem.sobol import indices as sobol_indices  # noqa: E402
-from tmem.sobol import outputs as sobol_outputs  # noqa: E402
+from tmem.scenario import Scenario  # noqa: E402
 from tmem.stats import summary  # noqa: E402
+from tmem.studies.sobol import RESAMPLES, SAMPLE_KEY, stored_design  # noqa: E402
+from tmem.studies.sobol import indices as sobol_indices  # noqa: E402
+from tmem.studies.sobol import outputs as sobol_outputs  # noqa: E402
 from tmem.study import run_study  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
@@ -159,7 +159,7 @@ def finished_prefix(sobol: Path):
     Saltelli design of ``N'`` base samples is the first ``N' (D + 2)`` samples of that of
     ``N`` (SALib's scrambled sequence, drawn in order), so a study stopped part way is
     analysed at the largest power of two ``N'`` whose samples have all finished."""
-    d = Outputs.stored(sobol / "0").design
+    d = stored_design(sobol / "0")
     done = {int(p.parent.name) for p in sobol.glob("*/summary.parquet")}
     n = d.n_base
     while n >= 2 and not set(range(n * (len(d.keys) + 2))) <= done:

@@ -5,7 +5,8 @@ A kind's module holds its settings (read from its own config section, ``SECTION`
 for the plain study), ``check`` (everything it refuses before writing), ``run`` (returns
 its result object, whose ``lines`` are what the command prints), ``summarise`` (rebuild
 a run from what it stored), ``gather`` (the end of a multirun of its jobs) and ``merge``
-(runs of one study made apart), with its report and recording. A config is of the kind
+(runs of one study made apart), with its report and recording; ``scenario`` builds
+the scenario a config runs. A config is of the kind
 whose section it sets. Adding a kind: its module, its ``conf/study/NAME.yaml`` and one
 line of ``KINDS``.
 """
@@ -23,12 +24,18 @@ from tmem.studies.sweep import jobs
 KINDS = {"plain": plain, "sobol": sobol, "rare_event": rare_event}
 
 
-def of(config: dict):
-    """The kind of a config (plain data: a scenario's ``config`` or a stored one)."""
+def of(config):
+    """The kind of a config (a composed one, a scenario's ``config`` or a stored one)."""
     for kind in KINDS.values():
         if kind.SECTION is not None and config.get(kind.SECTION) is not None:
             return kind
     return plain
+
+
+def scenario(cfg):
+    """The :class:`~tmem.scenario.Scenario` a composed config runs, built by its kind
+    (a Sobol sample sets its parameters first)."""
+    return of(cfg).scenario(cfg)
 
 
 def of_run(run_dir):

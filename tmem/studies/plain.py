@@ -10,7 +10,7 @@ from pathlib import Path
 import pandas as pd
 
 from tmem.report import console_table
-from tmem.scenario import Outputs
+from tmem.scenario import Outputs, Scenario
 from tmem.studies import sweep
 from tmem.study import prepare, run_study, write_outputs
 
@@ -49,6 +49,11 @@ class Summary:
         return (f"{self.console()}\n\n{self.n} realisations; results in {run_dir} "
                 f"(report.md, recording.rrd)\nopen the recording with: rerun "
                 f"{Path(run_dir) / 'recording.rrd'}")  # fmt: skip
+
+
+def scenario(cfg) -> Scenario:
+    """The scenario of a composed config (the gate)."""
+    return Scenario.from_config(cfg)
 
 
 def check(scenario, run_dir, point: dict | None = None) -> None:

@@ -457,6 +457,14 @@ def answering(levels: list, t: float, p0: float) -> list:
 
 
 # -- the study ----------------------------------------------------------------------------
+def scenario(cfg):
+    """The scenario of a composed config (the gate); the settings are checked by
+    :func:`check` and :func:`run`."""
+    from tmem.scenario import Scenario
+
+    return Scenario.from_config(cfg)
+
+
 def check(scenario, run_dir, point: dict | None = None) -> None:
     """Everything a run checks before it writes: the settings, the run directory."""
     Settings.of(scenario)

@@ -1,8 +1,28 @@
-"""A Sobol sensitivity study (``+study=sobol``, ``python -m tmem.sensitivity``): one job
-per sample of the design (:mod:`tmem.sobol`), each a plain study at the sample's
-parameters that writes no report of its own; at the end of the multirun the samples'
-outputs, the indices and the report (``samples.csv``, ``sensitivity.csv``,
-``report.md``)."""
+"""A Sobol sensitivity study (``+study=sobol``, ``python -m tmem.sensitivity``) over track
+parameters: the design, the indices, the study kind.
+
+A sensitivity study is a sweep over ``sensitivity.sample = 0 .. N (D + 2) - 1``: sample
+``j`` is row ``j`` of the Saltelli design (SALib's scrambled Sobol sequence, seeded by the
+study's ``seed``) of ``D`` parameters (``sensitivity.parameters``: config key ->
+``[low, high]``, uniform; a key set to null is not varied) with ``N =
+sensitivity.n_base`` base samples, and it runs ``n_realisations`` realisations at those
+parameter values. :func:`apply` writes the sample's values into the config before the
+scenario is built (the sample wins over any other value of those keys: :func:`scenario`).
+The indices are those of each of ``sensitivity.outputs``. A sample is a plain study that
+writes no report of its own; at the end of the multirun :func:`gather` writes the
+samples' outputs, the indices and the report (``samples.csv``, ``sensitivity.csv``,
+``report.md``).
+
+The irregularity's Monte Carlo noise is handled by common random numbers: realisation
+``i`` has the same profile at every sample (``crn=true``), so a sample's output, the mean
+over its ``R = n_realisations`` realisations (the reduction rate from those means,
+thesis Eq. 7.1), is a deterministic function of the parameters, whose first-order and
+total indices SALib estimates (``sobol.analyze``, bootstrap intervals). What is left of
+the noise is that the indices are those of the mean over these ``R`` profiles rather than
+over all profiles; :func:`indices` reports, per output, the share of the variance across
+samples that the realisation-to-realisation scatter within a sample could explain
+(``noise_share``), an upper bound since common numbers cancel most of it.
+"""
 
 from __future__ import annotations
 
@@ -15,20 +35,161 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+from omegaconf import DictConfig, OmegaConf  # noqa: E402
+from scipy.stats import norm  # noqa: E402
 
-from tmem import sobol  # noqa: E402
+from tmem.config import validated  # noqa: E402
+from tmem.errors import ConfigError, TmemError  # noqa: E402
+from tmem.metrics import metric_names  # noqa: E402
 from tmem.report import figure_grid, save_figure, write_text  # noqa: E402
-from tmem.scenario import Outputs  # noqa: E402
-from tmem.store import atomic_write, remove_temporaries  # noqa: E402
+from tmem.scenario import Outputs, Scenario  # noqa: E402
+from tmem.store import atomic_write, read_config, remove_temporaries  # noqa: E402
 from tmem.studies import plain  # noqa: E402
 from tmem.studies.sweep import job_dirs, write_table  # noqa: E402
-from tmem.study import run_study  # noqa: E402
+from tmem.study import run_study, write_outputs  # noqa: E402
 
+#: The outputs analysed where a design names none: metrics, the mean of each over a
+#: sample's realisations (the reduction rate: thesis Eq. 7.1 from the means).
+OUTPUTS = ("rail_displacement_max", "contact_force_max", "wheel_load_reduction_rate")
+#: The swept coordinate of a sensitivity study.
+SAMPLE_KEY = "sensitivity.sample"
+#: Bootstrap resamples of SALib's index intervals.
+RESAMPLES = 1000
+
+
+@dataclass(frozen=True)
+class Design:
+    """A Saltelli design: ``keys`` (config keys), their uniform ``bounds`` (SI), ``n_base``
+    base samples, scrambled under ``seed``; ``n_base (D + 2)`` samples in all; the
+    ``outputs`` (metrics) whose indices the study reports."""
+
+    keys: tuple[str, ...]
+    bounds: tuple[tuple[float, float], ...]
+    n_base: int
+    seed: int
+    outputs: tuple[str, ...] = OUTPUTS
+
+    @property
+    def problem(self) -> dict:
+        """SALib's problem definition."""
+        return {"num_vars": len(self.keys), "names": list(self.keys),
+                "bounds": [list(b) for b in self.bounds]}  # fmt: skip
+
+    @property
+    def n_samples(self) -> int:
+        return self.n_base * (len(self.keys) + 2)
+
+    def samples(self) -> np.ndarray:
+        """The design, ``[n_samples, D]`` (SI): the same for every job of the study."""
+        from SALib.sample import sobol
+
+        return sobol.sample(
+            self.problem, self.n_base, calc_second_order=False, scramble=True, seed=self.seed
+        )
+
+
+def design(cfg: DictConfig) -> Design | None:
+    """The design of ``cfg.sensitivity`` (None outside a sensitivity study), checked
+    against the config: each key a real number of the config, bounds increasing."""
+    sens = cfg.get("sensitivity")
+    if sens is None:
+        return None
+    n_base = sens.n_base
+    if n_base < 2 or n_base & (n_base - 1):
+        raise ConfigError("sensitivity.n_base", n_base, "must be a power of two >= 2")
+    params = {k: v for k, v in OmegaConf.to_container(sens.parameters).items() if v is not None}
+    if not params:
+        raise ConfigError("sensitivity.parameters", params, "needs at least one key: [low, high]")
+    bounds = []
+    for key, bound in params.items():
+        where = f"sensitivity.parameters.{key}"
+        value = OmegaConf.select(cfg, key, default=None)
+        if key.startswith(("sensitivity", "hydra")) or not isinstance(value, float):
+            raise ConfigError(where, bound, "the key must name a real number of the config")
+        if not (isinstance(bound, list) and len(bound) == 2 and bound[0] < bound[1]):
+            raise ConfigError(where, bound, "must be [low, high] with low < high")
+        bounds.append((float(bound[0]), float(bound[1])))
+    outputs = tuple(sens.outputs)
+    if not outputs or len(set(outputs)) < len(outputs):
+        raise ConfigError("sensitivity.outputs", list(outputs), "must name metrics, each once")
+    out = Design(tuple(params), tuple(bounds), int(n_base), int(cfg.seed), outputs)
+    if not 0 <= sens.sample < out.n_samples:
+        raise ConfigError(
+            SAMPLE_KEY, sens.sample,
+            f"must be in 0..{out.n_samples - 1} (n_base (D + 2) = {n_base} x {len(params) + 2})",
+        )  # fmt: skip
+    return out
+
+
+def check_outputs(d: Design, names) -> None:
+    """Refuse an output that is not one of the study's metric ``names``."""
+    unknown = [o for o in d.outputs if o not in names]
+    if unknown:
+        valid = f"{', '.join(unknown)} unknown; each must be one of {', '.join(names)}"
+        raise ConfigError("sensitivity.outputs", list(d.outputs), valid)
+
+
+def apply(cfg: DictConfig) -> DictConfig:
+    """``cfg`` with the parameters of its sensitivity sample set (a copy); ``cfg`` itself
+    outside a sensitivity study."""
+    d = design(cfg)
+    if d is None:
+        return cfg
+    values = d.samples()[cfg.sensitivity.sample]
+    out = cfg.copy()
+    for key, value in zip(d.keys, values):
+        OmegaConf.update(out, key, float(value), merge=False)
+    return out
+
+
+def outputs(table: pd.DataFrame, d: Design, confidence: float) -> pd.DataFrame:
+    """Per sample (rows of a sweep table, any order): each of ``d.outputs`` over the
+    sample's realisations and its standard error ``<output>/se``, the half-width of its
+    interval over the normal quantile (for the reduction rate, the bootstrap interval)."""
+    z = norm.ppf(0.5 + confidence / 2)
+    cols = {"sample": table[SAMPLE_KEY].astype(int), "n": table["n"]}
+    for name in d.outputs:
+        cols[name] = table[f"{name}/mean"]
+        cols[f"{name}/se"] = (table[f"{name}/ci_high"] - table[f"{name}/ci_low"]) / (2 * z)
+    return pd.DataFrame(cols).sort_values("sample", ignore_index=True)
+
+
+def indices(per_sample: pd.DataFrame, d: Design, confidence: float) -> pd.DataFrame:
+    """First-order (``S1``) and total (``ST``) Sobol indices of each output with their
+    intervals at ``confidence``: one row per output and parameter. Needs every sample."""
+    from SALib.analyze import sobol
+
+    have = set(per_sample["sample"])
+    missing = sorted(set(range(d.n_samples)) - have)
+    if missing:
+        raise TmemError(
+            f"{len(have)} of {d.n_samples} samples finished (missing {missing[:5]}...): "
+            "rerun the study's command to finish it"
+        )
+    per_sample = per_sample.sort_values("sample")  # SALib reads Y in design order
+    # The bootstrap is seeded from the study's seed (+ 1: SALib takes a seed of 0 for none).
+    rows = []
+    for name in d.outputs:
+        y = per_sample[name].to_numpy(dtype=float)
+        si = sobol.analyze(d.problem, y, calc_second_order=False, num_resamples=RESAMPLES,
+                           conf_level=confidence, seed=d.seed + 1)  # fmt: skip
+        se = per_sample[f"{name}/se"].to_numpy(dtype=float)
+        noise = np.mean(se**2) / np.var(y) if np.var(y) > 0 else np.nan
+        for k, key in enumerate(d.keys):
+            rows.append({
+                "output": name, "parameter": key,
+                "S1": si["S1"][k], "S1_low": si["S1"][k] - si["S1_conf"][k],
+                "S1_high": si["S1"][k] + si["S1_conf"][k],
+                "ST": si["ST"][k], "ST_low": si["ST"][k] - si["ST_conf"][k],
+                "ST_high": si["ST"][k] + si["ST_conf"][k], "noise_share": noise,
+            })  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+# -- the study kind ----------------------------------------------------------------------
 #: The config section of the study (``conf/study/sobol.yaml``).
 SECTION = "sensitivity"
 UNIT = plain.UNIT
-check = plain.check
-summarise = plain.summarise
 merge = plain.merge
 
 
@@ -40,21 +201,51 @@ class Sample:
     n: int
 
     def lines(self, run_dir) -> str:
-        return f"tmem: {self.n} realisations of {sobol.SAMPLE_KEY}={self.sample} in {run_dir}"
+        return f"tmem: {self.n} realisations of {SAMPLE_KEY}={self.sample} in {run_dir}"
+
+
+def scenario(cfg: DictConfig) -> Scenario:
+    """The scenario of a sample: the config at the sample's parameters (:func:`apply`),
+    its outputs checked against the model's metrics."""
+    out = Scenario.from_config(apply(cfg))
+    names = metric_names(out.model.n_wheels, out.model.n_cars)
+    # the reduction rate of the summary (thesis Eq. 7.1, from the means)
+    names += ["wheel_load_reduction_rate"] if out.model.n_wheels else []
+    check_outputs(design(cfg), names)
+    return out
+
+
+def check(scenario: Scenario, run_dir, point: dict | None = None) -> None:
+    """Everything a sample checks before it writes: a plain study's checks."""
+    plain.check(scenario, run_dir, point)
 
 
 def run(scenario, run_dir, point: dict | None = None, progress: bool = True) -> Sample:
     """Run (or resume) one sample of the design: a plain study without a report."""
-    run_study(scenario, run_dir, point, progress)
+    run_study(scenario, run_dir, point, progress, report=False)
     return Sample(int(scenario.config[SECTION]["sample"]), scenario.n_realisations)
+
+
+def summarise(run_dir) -> str:
+    """Rebuild a sample's summary from its batches (no report of its own)."""
+    outputs = Outputs.stored(run_dir)
+    write_outputs(run_dir, outputs, report=False)
+    return f"rebuilt {run_dir}/summary.csv"
+
+
+def stored_design(run_dir) -> Design:
+    """The design of the sample stored in ``run_dir``."""
+    path = Path(run_dir) / "config.yaml"
+    return design(validated(read_config(run_dir), str(path)))
 
 
 def gather(sweep_dir, rebuild: bool = False) -> str:
     """The end of the multirun over the design's samples: the table, the indices and the
     report; returns what to print."""
-    table, _ = write_table(sweep_dir, rebuild)
-    outputs = Outputs.stored(job_dirs(sweep_dir)[0])
-    write_sensitivity(Path(sweep_dir), table, outputs.design, outputs.statistics.confidence)
+    table, _ = write_table(sweep_dir, rebuild, report=False)
+    first = job_dirs(sweep_dir)[0]
+    confidence = Outputs.stored(first).statistics.confidence
+    write_sensitivity(Path(sweep_dir), table, stored_design(first), confidence)
     return (
         f"tmem: sweep of {len(table)} grid points summarised in {sweep_dir}/sweep.csv\n"
         f"Sobol indices in {sweep_dir}/sensitivity.csv; read {sweep_dir}/report.md"
@@ -64,10 +255,10 @@ def gather(sweep_dir, rebuild: bool = False) -> str:
 def write_sensitivity(sweep_dir: Path, table: pd.DataFrame, design, confidence: float) -> None:
     """``samples.csv`` (each sample's parameters and outputs), ``sensitivity.csv`` (the
     Sobol indices) and the sensitivity report of a sweep over a design's samples."""
-    per_sample = sobol.outputs(table, design, confidence)
+    per_sample = outputs(table, design, confidence)
     values = pd.DataFrame(design.samples()[per_sample["sample"]], columns=list(design.keys))
     samples = pd.concat([per_sample[["sample"]], values, per_sample.drop(columns="sample")], axis=1)
-    idx = sobol.indices(per_sample, design, confidence)
+    idx = indices(per_sample, design, confidence)
     for name, frame in (("samples.csv", samples), ("sensitivity.csv", idx)):
         atomic_write(sweep_dir / name, lambda p, f=frame: f.to_csv(p, index=False))
     write_report(sweep_dir, design, per_sample, idx, confidence)
@@ -77,7 +268,7 @@ def write_report(sweep_dir, design, per_sample: pd.DataFrame, idx: pd.DataFrame,
                              confidence: float) -> Path:  # fmt: skip
     """``report.md``, ``figures/sensitivity.png`` (indices with intervals) and
     ``figures/samples.png`` (each output against each parameter) of a sensitivity study:
-    ``per_sample`` from :func:`tmem.sobol.outputs`, ``idx`` from :func:`tmem.sobol.indices`."""
+    ``per_sample`` from :func:`outputs`, ``idx`` from :func:`indices`."""
     sweep_dir = Path(sweep_dir)
     remove_temporaries(sweep_dir / "figures")
     keys, outputs = list(design.keys), list(idx["output"].unique())

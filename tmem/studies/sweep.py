@@ -38,9 +38,12 @@ def job_dirs(sweep_dir) -> list[Path]:
     return [p for p in jobs(sweep_dir, "batches") if (p / "config.yaml").is_file()]
 
 
-def sweep_table(sweep_dir, rebuild: bool = False) -> tuple[pd.DataFrame, list[str]]:
+def sweep_table(
+    sweep_dir, rebuild: bool = False, report: bool = True
+) -> tuple[pd.DataFrame, list[str]]:
     """``(table, grid coordinate names)`` of the jobs under ``sweep_dir``. ``rebuild``
-    recomputes each job's summary from its batches first."""
+    recomputes each job's summary from its batches first (and its report, with
+    ``report``)."""
     from tmem.study import write_outputs
 
     jobs = job_dirs(sweep_dir)
@@ -52,7 +55,7 @@ def sweep_table(sweep_dir, rebuild: bool = False) -> tuple[pd.DataFrame, list[st
         params += [k for k in point if k not in params]
         path = job / "summary.parquet"
         if rebuild or not path.exists():
-            summary = write_outputs(job)
+            summary = write_outputs(job, report=report)
         else:
             summary = pd.read_parquet(path)
         row = {"job": job.name, **point}
@@ -65,11 +68,13 @@ def sweep_table(sweep_dir, rebuild: bool = False) -> tuple[pd.DataFrame, list[st
     return table[first + [c for c in table.columns if c not in first]], params
 
 
-def write_table(sweep_dir, rebuild: bool = False) -> tuple[pd.DataFrame, list[str]]:
+def write_table(
+    sweep_dir, rebuild: bool = False, report: bool = True
+) -> tuple[pd.DataFrame, list[str]]:
     """Write the sweep table (``sweep.parquet``, ``sweep.csv``) of the jobs under
-    ``sweep_dir``; returns it with its grid coordinates' names."""
+    ``sweep_dir`` (:func:`sweep_table`); returns it with its grid coordinates' names."""
     sweep_dir = Path(sweep_dir)
-    table, params = sweep_table(sweep_dir, rebuild)
+    table, params = sweep_table(sweep_dir, rebuild, report)
     for name, write in (("sweep.parquet", lambda p: table.to_parquet(p, index=False)),
                         ("sweep.csv", lambda p: table.to_csv(p, index=False))):  # fmt: skip
         atomic_write(sweep_dir / name, write)

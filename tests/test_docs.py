@@ -13,10 +13,12 @@ from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import OmegaConf
 
 import tmem
+from tmem import studies
 from tmem.experiment import first_point
 from tmem.report import console_table
 from tmem.scenario import Scenario
 from tmem.sensitivity import arguments
+from tmem.studies.campaign import Campaign
 from tmem.studies.sobol import SAMPLE_KEY
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -91,7 +93,7 @@ def grid_points(argv: list[str]) -> list[list[str]]:
 
 def test_the_readme_shows_every_command():
     shown = {argv[0] for argv in COMMANDS}
-    assert shown == {"tmem.experiment", "tmem.sensitivity", "tmem.summarise"}
+    assert shown == {"tmem.experiment", "tmem.sensitivity", "tmem.summarise", "tmem.campaign"}
 
 
 @pytest.mark.parametrize("argv", COMMANDS, ids=" ".join)
@@ -101,6 +103,13 @@ def test_readme_command_composes(argv):
         # RUN_DIR, or --merge OUT SHARD_DIR SHARD_DIR ... (tmem.summarise's usage).
         one_run = len(args) == 1 and not args[0].startswith("-")
         assert one_run or (args[0] == "--merge" and len(args) >= 3), args
+        return
+    if module == "tmem.campaign":
+        # CAMPAIGN.yaml [--runs DIR] [overrides]: every point composes and passes the gate.
+        campaign = Campaign.load(ROOT / args[0])
+        extra = [a for a in args[1:] if "=" in a and not a.startswith("-")]
+        for name in campaign.points:
+            studies.scenario(tmem.load_config(campaign.overrides(name, extra)))
         return
     if module == "tmem.sensitivity":
         args = arguments(args)  # the multirun over the design's samples

@@ -98,9 +98,9 @@ def test_speed_command_runs(tmp_path):
 
 
 def test_table_7_1_command_runs(tmp_path):
-    command = [sys.executable, str(ROOT / "experiments/table_7_1/run.py"), "--n", "4",
-               "--variants", "default,point_rule", "--runs", str(tmp_path / "runs"), "--out",
-               str(tmp_path), *TINY]  # fmt: skip
+    command = [sys.executable, str(ROOT / "experiments/table_7_1/run.py"), "--variants",
+               "default,point_rule", "--runs", str(tmp_path / "runs"), "--out",
+               str(tmp_path), "n_realisations=4", *TINY]  # fmt: skip
     proc = subprocess.run(command, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     table = pd.read_csv(tmp_path / "variants.csv")

@@ -72,10 +72,11 @@ ALLOWED = {
     "tmem.sweep": {"tmem.errors", "tmem.studies"},
 }
 #: Entry points: they may import anything.
-ENTRY = ("tmem", "tmem.experiment", "tmem.sensitivity", "tmem.summarise")
+ENTRY = ("tmem", "tmem.experiment", "tmem.sensitivity", "tmem.summarise", "tmem.campaign")
 #: Modules that may import Hydra or OmegaConf (read a config).
 CONFIG_READERS = {"tmem", "tmem.experiment", "tmem.sensitivity", "tmem.config", "tmem.scenario",
-                  "tmem.studies.sobol", "tmem.grid", "tmem.sweep"}  # fmt: skip
+                  "tmem.studies.sobol", "tmem.studies.campaign", "tmem.grid", "tmem.sweep",
+                  "tmem.campaign"}  # fmt: skip
 
 
 def modules():

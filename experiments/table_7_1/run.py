@@ -1,11 +1,12 @@
 """Thesis Table 7.1 reconciled: which choices give its P1 = 74.68 kN, P2 = 63.44 kN and
 wheel-load reduction rate 0.0814 (three samples), against tmem's default study?
 
-Runs the default study (CRH3, CRTS II, 200 km/h, Chinese mean spectrum, 150 m) and one
-variant per candidate choice of the thesis (the IFFT's amplitude rule, the band, the
-window, the irregularity's amplitude), each with the same
-realisations (common random numbers), into ``runs/NAME`` beside this file (not in git;
-resumable: rerun the command and every finished batch is kept). Then, per variant and per
+Runs the campaign ``campaign.yaml`` (:mod:`tmem.studies.campaign`): the default study
+(CRH3, CRTS II, 200 km/h, Chinese mean spectrum, 150 m) and one variant per candidate
+choice of the thesis (the IFFT's amplitude rule, the band, the window, the
+irregularity's amplitude), each with the same realisations (common random numbers),
+into ``runs/NAME`` beside this file (not in git; resumable: rerun the command and every
+finished point and batch is kept). Then, per variant and per
 wheel read ("the contact point profile"): P1, P2 and the rate (thesis Eqs. 7.1-7.3) with
 bootstrap intervals, and how likely the thesis's three samples are under it. Also, with
 no simulation, how the IFFT's rule and record length change the variance of the
@@ -13,14 +14,13 @@ irregularity in the band that drives the contact force. Writes ``variants.csv``,
 ``wheels.csv``, ``record_length.csv``, ``table_7_1.png`` here.
 
     python experiments/table_7_1/run.py                  # 256 realisations per variant
-    python experiments/table_7_1/run.py --n 8 --runs /tmp/t71 --out /tmp/t71 --variants default
+    python experiments/table_7_1/run.py --runs /tmp/t71 --out /tmp/t71 --variants default \
+        n_realisations=8                                 # a look
 """
 
 from __future__ import annotations
 
 import argparse
-import subprocess
-import sys
 from pathlib import Path
 
 import matplotlib
@@ -34,39 +34,20 @@ import tmem  # noqa: E402
 from tmem import stats  # noqa: E402
 from tmem.irregularity.synthesis import bin_powers, record_size  # noqa: E402
 from tmem.scenario import irregularity_source  # noqa: E402
-from tmem.store import Store  # noqa: E402
+from tmem.studies.campaign import Campaign, run  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 #: The thesis's Table 7.1 (kN): three samples' maximum and minimum contact force.
 THESIS_MAX = (74.6642, 74.1980, 75.1798)
 THESIS_MIN = (62.5462, 64.3431, 63.4428)
 THESIS_RATE = 0.0814
-#: name -> (what it tests, overrides of the default study)
-VARIANTS = {
-    "default": ("tmem's default: integral rule, band 2-200 m, dx 0.125 m, 150 m", []),
-    "point_rule": ("the thesis's amplitude rule, S(f_k) df", ["irregularity.rule=point"]),
-    "band_3": ("band 3-200 m: no waves shorter than 3 m", ["irregularity.band=[3,200]"]),
-    "band_4": ("band 4-200 m", ["irregularity.band=[4,200]"]),
-    "band_5": ("band 5-200 m", ["irregularity.band=[5,200]"]),
-    "window_50": ("the extremes over 50 m instead of 150 m", ["simulation.travel=50"]),
-    "percentile_31": ("the amplitude x0.61 (Chinese spectrum at 31 %: variance -ln(0.69))",
-                      ["irregularity.percentile=31"]),
-}  # fmt: skip
+#: The variants (campaign.yaml: each one's overrides of the default study, and what it
+#: tests).
+CAMPAIGN = Campaign.load(HERE / "campaign.yaml")
 WHEELS = ("all", "1", "2", "3", "4")
 #: The band of wavelengths (m) whose irregularity drives the contact force at 200 km/h
 #: (2-10 m: 5.6-28 Hz, up to the track's resonance); the rest moves the whole car.
 FORCE_BAND = (2.0, 10.0)
-CONFIDENCE = 0.95
-N_BOOT = 2000
-
-
-def run(n: int, runs: Path, names, extra: list[str]) -> None:
-    for name in names:
-        command = [sys.executable, "-m", "tmem.experiment", *VARIANTS[name][1],
-                   f"n_realisations={n}", "record=[]", "frames=0",
-                   f"hydra.run.dir={runs / name}", *extra]  # fmt: skip
-        print("+", " ".join(command[1:]), flush=True)
-        subprocess.run(command, check=True)
 
 
 def forces(rows: pd.DataFrame, wheel: str) -> tuple[np.ndarray, np.ndarray]:
@@ -87,14 +68,17 @@ def likelihood(fmax: np.ndarray, fmin: np.ndarray, rng: np.random.Generator) -> 
     return {"triples_rate_at_most_thesis": float(np.mean(rates <= THESIS_RATE)), **z}
 
 
-def variants_table(runs: Path, names) -> pd.DataFrame:
+def variants_table(results: dict) -> pd.DataFrame:
+    """Per variant (its study's summary, by name) and wheel read: P1, P2 and the rate
+    with intervals, and the thesis's samples' likelihood."""
     out = []
-    for name in names:
-        rows = Store.open(runs / name).rows()
+    for name, summary in results.items():
+        rows, confidence = summary.rows(), summary.confidence
+        boot = summary.statistics.bootstrap
         for wheel in WHEELS:
             fmax, fmin = forces(rows, wheel)
-            r = stats.wheel_load_reduction_rate(fmax, fmin, CONFIDENCE, N_BOOT)
-            p1, p2 = stats.summary(fmax, CONFIDENCE), stats.summary(fmin, CONFIDENCE)
+            r = stats.wheel_load_reduction_rate(fmax, fmin, confidence, boot)
+            p1, p2 = stats.summary(fmax, confidence), stats.summary(fmin, confidence)
             out.append({"variant": name, "wheel": wheel, "n": fmax.size,
                         "P1_kN": r["P1"], "P1_low": p1["ci_low"], "P1_high": p1["ci_high"],
                         "P2_kN": r["P2"], "P2_low": p2["ci_low"], "P2_high": p2["ci_high"],
@@ -144,9 +128,9 @@ def figure(table: pd.DataFrame, out: Path) -> None:
     plt.close(fig)
 
 
-def analyse(runs: Path, out: Path, names) -> pd.DataFrame:
+def analyse(results: dict, out: Path) -> pd.DataFrame:
     out.mkdir(parents=True, exist_ok=True)
-    table = variants_table(runs, names)
+    table = variants_table(results)
     table.to_csv(out / "variants.csv", index=False)
     record_length_table().to_csv(out / "record_length.csv", index=False)
     figure(table, out)
@@ -158,14 +142,10 @@ def analyse(runs: Path, out: Path, names) -> pd.DataFrame:
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--n", type=int, default=256, help="realisations per variant")
     parser.add_argument("--runs", type=Path, default=HERE / "runs", help="run directories")
     parser.add_argument("--out", type=Path, default=HERE, help="where the results go")
-    parser.add_argument("--variants", default=",".join(VARIANTS), help="comma-separated subset")
+    parser.add_argument("--variants", default=",".join(CAMPAIGN.points),
+                        help="comma-separated subset")  # fmt: skip
     args, extra = parser.parse_known_args()
-    chosen = args.variants.split(",")
-    unknown = [v for v in chosen if v not in VARIANTS]
-    if unknown:
-        parser.error(f"--variants: unknown {', '.join(unknown)}; choose from {', '.join(VARIANTS)}")
-    run(args.n, args.runs, chosen, extra)
-    analyse(args.runs, args.out, chosen)
+    points = run(CAMPAIGN.only(args.variants.split(",")), args.runs, extra)
+    analyse(points.results, args.out)

@@ -6,7 +6,9 @@ for the plain study), ``check`` (everything it refuses before writing), ``run`` 
 its result object, whose ``lines`` are what the command prints), ``summarise`` (rebuild
 a run from what it stored), ``gather`` (the end of a multirun of its jobs) and ``merge``
 (runs of one study made apart), with its report and recording; ``scenario`` builds
-the scenario a config runs. A config is of the kind
+the scenario a config runs, ``finished`` reads a finished run's result back and ``row``
+gives it as a campaign's columns (:mod:`tmem.studies.campaign`, which runs points of any
+kind). A config is of the kind
 whose section it sets. Adding a kind: its module, its ``conf/study/NAME.yaml`` and one
 line of ``KINDS``.
 """
@@ -30,6 +32,11 @@ def of(config):
         if kind.SECTION is not None and config.get(kind.SECTION) is not None:
             return kind
     return plain
+
+
+def name(kind) -> str:
+    """The registry's name of a kind's module."""
+    return next(k for k, v in KINDS.items() if v is kind)
 
 
 def scenario(cfg):

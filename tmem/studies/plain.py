@@ -10,7 +10,8 @@ from pathlib import Path
 import pandas as pd
 
 from tmem.report import console_table
-from tmem.scenario import Outputs, Scenario
+from tmem.scenario import Outputs, Scenario, Statistics
+from tmem.store import Store
 from tmem.studies import sweep
 from tmem.study import prepare, run_study, write_outputs
 
@@ -22,22 +23,38 @@ UNIT = "batches"
 
 @dataclass(frozen=True)
 class Summary:
-    """A study's summary: one row per metric and statistic (``summary.parquet``), the
-    number of realisations and the confidence of the intervals."""
+    """A study's summary: one row per metric with its statistics (``summary.parquet``),
+    the number of realisations, the study's statistics settings (the confidence of the
+    intervals, the bootstrap's resamples) and the run directory that holds the rows
+    (:meth:`rows`)."""
 
     table: pd.DataFrame
     n: int
-    confidence: float
+    statistics: Statistics
+    run_dir: Path
 
     @classmethod
-    def of(cls, table: pd.DataFrame, confidence: float) -> Summary:
-        return cls(table, int(table["n"].max()), confidence)
+    def of(cls, table: pd.DataFrame, statistics: Statistics, run_dir) -> Summary:
+        return cls(table, int(table["n"].max()), statistics, Path(run_dir))
 
     @classmethod
     def load(cls, run_dir) -> Summary:
         """The summary stored in ``run_dir``."""
         table = pd.read_parquet(Path(run_dir) / "summary.parquet")
-        return cls.of(table, Outputs.stored(run_dir).statistics.confidence)
+        return cls.of(table, Outputs.stored(run_dir).statistics, run_dir)
+
+    @property
+    def confidence(self) -> float:
+        return self.statistics.confidence
+
+    def rows(self) -> pd.DataFrame:
+        """One row per realisation (its identifiers and metrics)."""
+        return Store.open(self.run_dir).rows()
+
+    def row(self) -> dict:
+        """Every statistic of every metric, as ``<metric>/<statistic>``: a point's
+        columns in a campaign's or a sweep's table."""
+        return sweep.summary_row(self.table)
 
     def console(self) -> str:
         """The headline metrics with their units and intervals, as the console shows
@@ -64,13 +81,27 @@ def check(scenario, run_dir, point: dict | None = None) -> None:
 def run(scenario, run_dir, point: dict | None = None, progress: bool = True) -> Summary:
     """Run (or resume) the study of ``scenario`` at grid ``point`` in ``run_dir``."""
     table = run_study(scenario, run_dir, point, progress)
-    return Summary.of(table, scenario.statistics.confidence)
+    return Summary.of(table, scenario.statistics, run_dir)
+
+
+def finished(run_dir, scenario) -> Summary | None:
+    """The summary of a study that finished all of ``scenario``'s realisations in
+    ``run_dir`` (its config checked by the caller), or None."""
+    path = Path(run_dir) / "summary.parquet"
+    if not path.is_file():
+        return None
+    summary = Summary.load(run_dir)
+    return summary if summary.n == scenario.n_realisations else None
+
+
+def row(summary: Summary) -> dict:
+    return summary.row()
 
 
 def summarise(run_dir) -> str:
     """Rebuild a study's summary, report and recording from its batches."""
     outputs = Outputs.stored(run_dir)
-    summary = Summary.of(write_outputs(run_dir, outputs), outputs.statistics.confidence)
+    summary = Summary.of(write_outputs(run_dir, outputs), outputs.statistics, run_dir)
     return f"{summary.console()}\n\nrebuilt {run_dir}/summary.csv and report.md"
 
 
@@ -79,7 +110,7 @@ def merge(out, run_dirs) -> str:
     from tmem.shards import merge as merge_shards
 
     table = merge_shards(out, run_dirs)
-    summary = Summary.of(table, Outputs.stored(out).statistics.confidence)
+    summary = Summary.of(table, Outputs.stored(out).statistics, out)
     return (f"{summary.console()}\n\nmerged {len(run_dirs)} shards into {out} "
             "(summary.csv, report.md)")  # fmt: skip
 

@@ -437,6 +437,14 @@ class Result:
             raise TmemError(f"{run_dir}: no finished level of a rare-event run")
         return cls(settings, float(config["statistics"]["confidence"]), tuple(levels))
 
+    def row(self) -> dict:
+        """The answer as a point's columns in a campaign's table."""
+        a = self.answer
+        return {"metric": self.settings.metric, "threshold": a.threshold, "answer": a.state,
+                "probability": a.probability, "cov": a.cov, "ci_low": a.ci_low,
+                "ci_high": a.ci_high, "evaluations": a.evaluations,
+                "levels": len(self.levels)}  # fmt: skip
+
     def lines(self, run_dir) -> str:
         """What a finished run prints: the levels and the answer."""
         return (f"{self.table().to_string(index=False)}\n\n"
@@ -516,6 +524,16 @@ def run(scenario, run_dir, point: dict | None = None, progress: bool = True) -> 
     write_report(run_dir, result, scenario.outputs.description, amplitudes, evaluate.dimension)
     write_recording(run_dir, result)
     return result
+
+
+def finished(run_dir, scenario) -> Result | None:
+    """The result of a run that finished in ``run_dir`` (its config checked by the
+    caller), or None."""
+    return Result.load(run_dir) if (Path(run_dir) / "rare_event.csv").is_file() else None
+
+
+def row(result: Result) -> dict:
+    return result.row()
 
 
 def summarise(run_dir) -> str:

@@ -226,6 +226,16 @@ def run(scenario, run_dir, point: dict | None = None, progress: bool = True) -> 
     return Sample(int(scenario.config[SECTION]["sample"]), scenario.n_realisations)
 
 
+def finished(run_dir, scenario) -> Sample | None:
+    """A sample that finished all its realisations in ``run_dir``, or None."""
+    done = plain.finished(run_dir, scenario)
+    return None if done is None else Sample(int(scenario.config[SECTION]["sample"]), done.n)
+
+
+def row(sample: Sample) -> dict:
+    return {SAMPLE_KEY: sample.sample, "n": sample.n}
+
+
 def summarise(run_dir) -> str:
     """Rebuild a sample's summary from its batches (no report of its own)."""
     outputs = Outputs.stored(run_dir)

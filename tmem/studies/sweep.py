@@ -38,6 +38,15 @@ def job_dirs(sweep_dir) -> list[Path]:
     return [p for p in jobs(sweep_dir, "batches") if (p / "config.yaml").is_file()]
 
 
+def summary_row(summary: pd.DataFrame) -> dict:
+    """Every statistic of every metric of a summary (one row per metric), as
+    ``<metric>/<statistic>``: a job's columns in a sweep's or a campaign's table."""
+    out = {}
+    for rec in summary.to_dict("records"):
+        out.update({f"{rec['metric']}/{k}": v for k, v in rec.items() if k != "metric"})
+    return out
+
+
 def sweep_table(
     sweep_dir, rebuild: bool = False, report: bool = True
 ) -> tuple[pd.DataFrame, list[str]]:
@@ -58,9 +67,7 @@ def sweep_table(
             summary = write_outputs(job, report=report)
         else:
             summary = pd.read_parquet(path)
-        row = {"job": job.name, **point}
-        for rec in summary.to_dict("records"):
-            row.update({f"{rec['metric']}/{k}": v for k, v in rec.items() if k != "metric"})
+        row = {"job": job.name, **point, **summary_row(summary)}
         row["n"] = int(summary["n"].max())
         rows.append(row)
     table = pd.DataFrame(rows)

@@ -1,0 +1,88 @@
+"""The campaign runner: named points of any study kind, run in one process, resumed point
+by point, one tidy table back."""
+
+import pandas as pd
+import pytest
+from shapes import TINY
+
+import tmem.campaign
+from tmem import studies
+from tmem.errors import TmemError
+from tmem.store import Store
+from tmem.studies.campaign import Campaign, run
+
+#: Two plain points and a rare-event one (level 0 only), on the tests' tiny shape.
+CAMPAIGN = """
+common: [n_realisations=2, "record=[]", frames=0]
+points:
+  soft: [track.subgrade.k=40e6]
+  stiff: [track.subgrade.k=80e6]
+  rare: [+study=rare_event, rare_event.metric=contact_force_max, rare_event.threshold=1.8e5,
+         rare_event.n_per_level=20, rare_event.max_levels=1, speed_kmh=400]
+"""
+
+pytestmark = pytest.mark.xdist_group("campaign")
+
+
+@pytest.fixture(scope="module")
+def campaign(tmp_path_factory):
+    path = tmp_path_factory.mktemp("campaign") / "campaign.yaml"
+    path.write_text(CAMPAIGN)
+    runs = path.parent / "runs"
+    return Campaign.load(path), runs, run(Campaign.load(path), runs, TINY, progress=False)
+
+
+def test_a_campaign_runs_every_point_into_one_table(campaign):
+    _, runs, points = campaign
+    table = points.table
+    assert table["point"].tolist() == ["soft", "stiff", "rare"]
+    assert table["kind"].tolist() == ["plain", "plain", "rare_event"]
+    assert (table["seconds"] > 0).all()
+    pd.testing.assert_frame_equal(pd.read_csv(runs / "campaign.csv"), table, check_dtype=False)
+    # A plain point's columns are its stored summary's statistics, ...
+    summary = pd.read_parquet(runs / "soft" / "summary.parquet").set_index("metric")
+    soft = table.set_index("point").loc["soft"]
+    assert soft["subgrade_stress_max/mean"] == summary.loc["subgrade_stress_max", "mean"]
+    # ... a softer subgrade deflects the base more (the same profiles at both points), ...
+    stiff = table.set_index("point").loc["stiff"]
+    assert soft["base_displacement_max/mean"] > stiff["base_displacement_max/mean"]
+    # ... and a rare-event point's is its answer.
+    rare = table.set_index("point").loc["rare"]
+    assert rare["answer"] in ("estimate", "bound") and rare["evaluations"] == 20
+    assert studies.of_run(runs / "rare") is studies.rare_event
+    assert len(points.results["soft"].rows()) == 2
+
+
+def test_a_finished_campaign_is_read_back_and_a_changed_point_refused(campaign, monkeypatch):
+    spec, runs, first = campaign
+    calls = []
+    for kind in (studies.plain, studies.rare_event):
+        monkeypatch.setattr(kind, "run", lambda *a, **k: calls.append(a) or pytest.fail("ran"))
+    again = run(spec, runs, TINY, progress=False)
+    pd.testing.assert_frame_equal(again.table, first.table)
+    assert not calls
+    monkeypatch.undo()
+    # Another subgrade for a point whose directory holds the old one: refused when the
+    # campaign is checked, before any point runs (a changed point needs a directory of
+    # its own); the stored runs are kept.
+    changed = Campaign({"stiff": spec.points["stiff"], "soft": ("track.subgrade.k=30e6",)},
+                       spec.common)  # fmt: skip
+    mtime = (runs / "stiff" / "summary.parquet").stat().st_mtime_ns
+    with pytest.raises(TmemError, match="different config"):
+        run(changed, runs, TINY, progress=False)
+    assert (runs / "stiff" / "summary.parquet").stat().st_mtime_ns == mtime
+    assert Store.open(runs / "soft").rows()["realisation"].tolist() == [0, 1]
+
+
+def test_a_bad_campaign_is_refused_in_one_line(tmp_path, capsys):
+    path = tmp_path / "bad.yaml"
+    path.write_text("points:\n  a: [record=[]]\n")
+    assert tmem.campaign.main([str(path)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "quote an override" in err
+    path.write_text("points:\n  a: [speed_kmh=-1]\n")
+    assert tmem.campaign.main([str(path), "--runs", str(tmp_path / "runs")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("tmem: error: speed_kmh=-1.0: must be > 0")
+    assert tmem.campaign.main([str(path), "--only", "b"]) == 2
+    assert "each must be one of a" in capsys.readouterr().err

@@ -1,0 +1,148 @@
+"""A campaign: named points, each a study of any kind given by its overrides, declared as
+data and run in one process.
+
+A campaign file (YAML, beside the experiment that owns it)::
+
+    common: [record=[], frames=0]       # overrides of every point (optional)
+    points:                             # name -> the point's own overrides, in order
+      default: []
+      band_4: [irregularity.band=[4,200]]
+
+:func:`run` checks every point first (its config, its run directory), then runs them
+one after another into ``RUNS/NAME`` (each a run directory
+like ``python -m tmem.experiment``'s), with one progress bar over the points beside the
+current point's own. The engine is reused wherever the compiled shape is the same
+(:func:`tmem.study.batched_engine`). A point whose stored result has the point's config
+is read back, not run; an unfinished one resumes where its kind resumes (batches,
+levels). Each point's seconds of run time, summed over the invocations that computed
+it, are kept in ``RUNS/NAME/timing.yaml``. The result is one tidy table, a row per
+point: ``point``, ``overrides``, ``kind``, ``seconds`` and the kind's row (each metric's
+statistics as ``<metric>/<statistic>``, or the rare-event answer), written to
+``RUNS/campaign.csv``, beside each point's result object (:class:`Points`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+from omegaconf import OmegaConf
+from tqdm import tqdm
+
+from tmem.errors import ConfigError, TmemError
+from tmem.store import atomic_write, read_config
+from tmem.store import without as config_without
+
+#: A point's run time, summed over the invocations that computed it.
+TIMING = "timing.yaml"
+
+
+@dataclass(frozen=True)
+class Campaign:
+    """Named points (name -> overrides), in order, and the ``common`` overrides of all
+    of them (first: a point's own override wins)."""
+
+    points: dict
+    common: tuple[str, ...] = ()
+
+    @classmethod
+    def load(cls, path) -> Campaign:
+        """The campaign of a YAML file (``common``, ``points``)."""
+        path = Path(path)
+        if not path.is_file():
+            raise TmemError(f"{path}: no such campaign file")
+        try:
+            data = OmegaConf.to_container(OmegaConf.load(path))
+        except Exception as err:  # YAML's own errors: say where, in one line
+            where = " ".join(str(err).split())
+            raise TmemError(f"{path}: not a campaign's YAML ({where}); quote an override "
+                            'that holds brackets, e.g. "record=[]"') from None  # fmt: skip
+        unknown = set(data) - {"common", "points"}
+        if unknown or not isinstance(data.get("points"), dict) or not data["points"]:
+            raise TmemError(
+                f"{path}: a campaign is `common:` (a list of overrides) and `points:` "
+                "(name -> a list of overrides), at least one point"
+            )
+        for name, overrides in data["points"].items():
+            if not isinstance(overrides, list):
+                raise TmemError(f"{path}: point {name}: its overrides must be a list")
+        points = {str(k): tuple(str(o) for o in v) for k, v in data["points"].items()}
+        return cls(points, tuple(str(o) for o in data.get("common") or ()))
+
+    def only(self, names) -> Campaign:
+        """The campaign of the points ``names`` (in the campaign's order)."""
+        unknown = [n for n in names if n not in self.points]
+        if unknown:
+            raise ConfigError("points", unknown, f"each must be one of {', '.join(self.points)}")
+        return Campaign({k: v for k, v in self.points.items() if k in names}, self.common)
+
+    def overrides(self, name: str, extra=()) -> list[str]:
+        """A point's overrides: the common ones, its own, then ``extra``."""
+        return [*self.common, *self.points[name], *extra]
+
+
+@dataclass(frozen=True)
+class Points:
+    """A campaign's outcome: the tidy ``table`` (a row per point) and each point's
+    result object by name (a :class:`~tmem.studies.plain.Summary`, a
+    :class:`~tmem.studies.rare_event.Result`, ...)."""
+
+    table: pd.DataFrame
+    results: dict
+
+
+def run(campaign: Campaign, runs, extra=(), progress: bool = True) -> Points:
+    """Run (or resume) every point of ``campaign`` into ``runs/NAME``; returns the table
+    (also ``runs/campaign.csv``) and the points' results. ``extra``: overrides after
+    every point's (a smaller window, fewer realisations)."""
+    import tmem
+    from tmem import studies
+
+    runs = Path(runs)
+    # Every point is checked before any runs: a mistake at the last point costs nothing.
+    planned = {}
+    for name in campaign.points:
+        cfg = tmem.load_config(campaign.overrides(name, extra))
+        kind = studies.of(cfg)
+        scenario = kind.scenario(cfg)
+        kind.check(scenario, runs / name, {})
+        planned[name] = kind, scenario
+    rows, results = [], {}
+    bar = tqdm(planned.items(), desc="campaign", unit="point", disable=not progress)
+    for name, (kind, scenario) in bar:
+        bar.set_postfix_str(name)
+        run_dir = runs / name
+        result = _finished(kind, run_dir, scenario)
+        if result is None:
+            start = time.monotonic()
+            result = kind.run(scenario, run_dir, {}, progress=progress)
+            _add_seconds(run_dir, time.monotonic() - start)
+        results[name] = result
+        rows.append({"point": name, "overrides": " ".join(campaign.points[name]),
+                     "kind": studies.name(kind), "seconds": _seconds(run_dir),
+                     **kind.row(result)})  # fmt: skip
+    table = pd.DataFrame(rows)
+    runs.mkdir(parents=True, exist_ok=True)
+    atomic_write(runs / "campaign.csv", lambda p: table.to_csv(p, index=False))
+    return Points(table, results)
+
+
+def _finished(kind, run_dir: Path, scenario):
+    """The stored result of a point that finished with this config, or None."""
+    if not (run_dir / "config.yaml").is_file():
+        return None
+    if read_config(run_dir) != config_without(scenario.config, ("hydra",)):
+        return None
+    return kind.finished(run_dir, scenario)
+
+
+def _seconds(run_dir: Path) -> float:
+    path = run_dir / TIMING
+    return float(OmegaConf.load(path)["seconds"]) if path.is_file() else 0.0
+
+
+def _add_seconds(run_dir: Path, seconds: float) -> None:
+    total = round(_seconds(run_dir) + seconds, 1)
+    atomic_write(run_dir / TIMING, lambda p: p.write_text(f"seconds: {total}\n"))

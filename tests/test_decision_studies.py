@@ -2,8 +2,6 @@
 analysis against exact answers, and each command end to end with tiny settings."""
 
 import importlib.util
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -26,12 +24,10 @@ def study(name: str):
     return module
 
 
-def command(name: str, tmp_path: Path, *args: str) -> subprocess.CompletedProcess:
-    run = [sys.executable, str(ROOT / "experiments" / name / "run.py"), "--runs",
-           str(tmp_path / "runs"), "--out", str(tmp_path), *args, *TINY]  # fmt: skip
-    proc = subprocess.run(run, capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr
-    return proc
+def command(name: str, tmp_path: Path, *args: str) -> None:
+    """``python experiments/<name>/run.py --runs ... --out ... ARGS`` on the tests' tiny
+    shape, in this process: its campaign's engines are the suite's."""
+    study(name).main(["--runs", str(tmp_path / "runs"), "--out", str(tmp_path), *args, *TINY])
 
 
 # -- permissible speed ---------------------------------------------------------------------
@@ -61,21 +57,27 @@ def test_crossing_interpolates_log_p_and_brackets_a_bound():
     assert ps.refinements(rows, gap=30.0) == []
 
 
-def test_permissible_speed_command_runs_and_resumes(tmp_path):
+def test_permissible_speed_command_runs_and_resumes(tmp_path, capfd):
     """One quality, two speeds, 20 passages a level on a 2 m window (where the rate is
     high: the limit is 0.95), the tables and the figure; the same command again finds
     every run finished and computes nothing."""
     args = ("--n", "20", "--levels", "2", "--limit", "0.95", "--speeds", "200,250",
             "--qualities", "chinese_63.2", "--refine", "0", "--below", "0", "--quiet")  # fmt: skip
     command("permissible_speed", tmp_path, *args)
+    first = capfd.readouterr().out
+    assert "P = " in first
     table = pd.read_csv(tmp_path / "probability.csv")
     assert table["speed_kmh"].tolist() == [200.0, 250.0]
     assert ((table["ci_low"] <= table["P"]) & (table["P"] <= table["ci_high"])).all()
     cross = pd.read_csv(tmp_path / "crossings.csv")
     assert len(cross) == 3 and set(cross["per"]) == {"passage", "km"}
     assert (tmp_path / "permissible_speed.png").stat().st_size > 0
-    again = command("permissible_speed", tmp_path, *args)
-    assert "level 0" not in again.stderr
+    campaign = tmp_path / "runs" / "campaign.csv"
+    mtimes = {p: p.stat().st_mtime_ns for p in (tmp_path / "runs").glob("*/rare_event.csv")}
+    command("permissible_speed", tmp_path, *args)
+    assert "level 0" not in capfd.readouterr().err
+    assert {p: p.stat().st_mtime_ns for p in mtimes} == mtimes  # read back, not rerun
+    assert len(pd.read_csv(campaign)) == 2
     assert pd.read_csv(tmp_path / "probability.csv").equals(table)
 
 
@@ -126,7 +128,7 @@ def test_equivalent_fra_class_interpolates_between_classes():
 
 
 def test_spectra_command_runs(tmp_path):
-    command("spectra", tmp_path, "--n", "4", "--spectra", "chinese_90,fra_5,fra_6")
+    command("spectra", tmp_path, "--spectra", "chinese_90,fra_5,fra_6", "n_realisations=4")
     table = pd.read_csv(tmp_path / "spectra.csv")
     assert len(table) == 3 * 2 * 6 and (table["n"] == 4).all()
     eq = pd.read_csv(tmp_path / "equivalent_class.csv")

@@ -4,11 +4,11 @@ by subset simulation, and the speed at which it crosses 1e-4 and 1e-6.
 For each track quality (``QUALITIES``) the subset runs go down the speeds from 400 km/h
 and stop below the first speed whose upper 95 % bound is under the lowest target: the
 probability grows with speed (experiments/speed), so the slower speeds only add cost.
-Each run is ``python -m tmem.experiment +study=rare_event`` in-process, in its own
-directory under ``runs/`` beside this file (not in git; resumable level by level: rerun
-the command). Then it writes here ``probability.csv`` (one row per quality and speed),
-``crossings.csv`` (the speed per quality and target, with its interval) and
-``permissible_speed.png``.
+Each run is a ``+study=rare_event`` point of a campaign run in this process
+(:mod:`tmem.studies.campaign`), in its own directory under ``runs/`` beside this file
+(not in git; resumable level by level: rerun the command). Then it writes here
+``probability.csv`` (one row per quality and speed), ``crossings.csv`` (the speed per
+quality and target, with its interval) and ``permissible_speed.png``.
 
     python experiments/permissible_speed/run.py                  # the study, resumable
     python experiments/permissible_speed/run.py --report         # tables of finished runs
@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 import matplotlib
@@ -30,10 +29,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-import tmem  # noqa: E402
-from tmem.scenario import Scenario  # noqa: E402
-from tmem.store import read_config, without  # noqa: E402
-from tmem.studies import rare_event  # noqa: E402
+from tmem.studies import campaign  # noqa: E402
 from tmem.studies.rare_event import AT_LEAST_HALF, BOUND, Result  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
@@ -83,24 +79,17 @@ def answer(result: Result) -> dict:
 
 
 def run_one(quality: str, speed: float, args, extra: list[str]) -> dict:
-    """Run (or resume) one subset study; its answer, evaluations and seconds (summed over
-    the invocations that computed it, in ``seconds.txt`` of its directory). A finished
-    run of the same config is read, not run again."""
-    run_dir = args.runs / f"{quality}_{speed:g}"
-    start = time.monotonic()
-    spent = run_dir / "seconds.txt"
-    before = float(spent.read_text()) if spent.exists() else 0.0
-    print(f"== {quality} at {speed:g} km/h: {run_dir}", flush=True)
-    scenario = Scenario.from_config(tmem.load_config(overrides(quality, speed, args, extra)))
-    finished = (run_dir / "rare_event.csv").exists() and spent.exists()
-    if finished and read_config(run_dir) == without(scenario.config, ("hydra",)):
-        return {**answer(Result.load(run_dir)), "seconds": before}
-    row = answer(rare_event.run(scenario, run_dir, progress=not args.quiet))
-    seconds = round(before + time.monotonic() - start, 1)
-    spent.write_text(f"{seconds}\n")
-    print(f"   P = {row['P']:.3g} [{row['ci_low']:.3g}, {row['ci_high']:.3g}] in {seconds:.0f} s",
-          flush=True)  # fmt: skip
-    return {**row, "seconds": seconds}
+    """Run (or resume) one subset study, a point of a campaign (:mod:`tmem.studies.
+    campaign`: a finished run of the same config is read, not run again); its answer,
+    evaluations and seconds (summed over the invocations that computed it)."""
+    name = f"{quality}_{speed:g}"
+    print(f"== {quality} at {speed:g} km/h: {args.runs / name}", flush=True)
+    point = campaign.Campaign({name: tuple(overrides(quality, speed, args, extra))})
+    points = campaign.run(point, args.runs, progress=not args.quiet)
+    row = {**answer(points.results[name]), "seconds": float(points.table["seconds"].iloc[0])}
+    print(f"   P = {row['P']:.3g} [{row['ci_low']:.3g}, {row['ci_high']:.3g}] in "
+          f"{row['seconds']:.0f} s", flush=True)  # fmt: skip
+    return row
 
 
 def bracket(values, target: float) -> int:

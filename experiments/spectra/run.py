@@ -1,19 +1,20 @@
 """Spectra: the chapter-7 default point under every spectrum the platform has, both
 amplitude models, and the FRA class a Chinese percentile corresponds to.
 
-Each spectrum (``SPECTRA``) with fixed (the thesis's) and Gaussian (SPEC 6) amplitudes is
-a study of the default scenario (CRH3 on CRTS II at 200 km/h, 150 m after a 20 m lead-in),
-run in this process (the engine is built once) into its own directory under ``runs/``
-beside this file (not in git; resumable batch by batch: rerun the command). Then it
+Each spectrum with fixed (the thesis's) and Gaussian (SPEC 6) amplitudes is a point of
+the campaign ``campaign.yaml``: a study of the default scenario (CRH3 on CRTS II at
+200 km/h, 150 m after a 20 m lead-in), run in this process (the engine is reused) into
+its own directory under ``runs/`` beside this file (not in git; resumable point by point
+and batch by batch: rerun the command). Then it
 writes here ``spectra.csv`` (mean and 95 % interval of each metric per spectrum and
 amplitude model), ``equivalent_class.csv`` (per Chinese percentile, the FRA class of the
 same mean rail displacement or unloading rate, interpolated between classes 4, 5 and 6,
 with the interval that the two means' intervals give) and ``spectra.png``.
 
     python experiments/spectra/run.py                  # 1,000 realisations per spectrum
-    python experiments/spectra/run.py --analyse        # the tables of finished runs
-    python experiments/spectra/run.py --n 4 --runs /tmp/sp/runs --out /tmp/sp \\
-        simulation.travel=2                            # a look
+    python experiments/spectra/run.py --analyse        # the tables of finished points
+    python experiments/spectra/run.py --runs /tmp/sp/runs --out /tmp/sp \\
+        n_realisations=4 simulation.travel=2           # a look
 """
 
 from __future__ import annotations
@@ -29,26 +30,20 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-import tmem  # noqa: E402
-from tmem.grid import grid_point  # noqa: E402
 from tmem.irregularity.spectra import FRA_A  # noqa: E402
 from tmem.metrics import HEADLINE  # noqa: E402
-from tmem.scenario import Scenario  # noqa: E402
-from tmem.study import run_study  # noqa: E402
+from tmem.studies import campaign  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 PERCENTILES = (10, 25, 50, 63.2, 75, 90)  # of the Chinese spectrum, %
 FRA_CLASSES = (4, 5, 6)
-#: spectrum -> its irregularity overrides
-SPECTRA = {
-    "german_low": ["irregularity=german_low"],
-    "german_high": ["irregularity=german_high"],
-    **{f"chinese_{p:g}": ["irregularity=chinese", f"irregularity.percentile={p:g}"]
-       for p in PERCENTILES},
-    **{f"fra_{c}": ["irregularity=fra", f"irregularity.track_class={c}"] for c in FRA_CLASSES},
-}  # fmt: skip
+#: The points: ``SPECTRUM_AMPLITUDES`` for each spectrum and amplitude model, and the
+#: smooth rail.
+CAMPAIGN = campaign.Campaign.load(HERE / "campaign.yaml")
 AMPLITUDES = ("fixed", "gaussian")
 SMOOTH = "smooth"  # the run of a smooth rail: what a track without irregularity gives
+#: The spectra, in the campaign's order.
+SPECTRA = list(dict.fromkeys(p.rsplit("_", 1)[0] for p in CAMPAIGN.points if p != SMOOTH))
 #: Vertical roughness coefficients A_v of FRA classes 4-6 (cm^2 rad/m): the amplitudes
 #: scale as sqrt(A_v), the spectrum's shape is the same for every class.
 FRA_A_V = dict(zip(FRA_CLASSES, FRA_A["vertical"][3:]))
@@ -63,36 +58,24 @@ def display(metric: str) -> tuple[float, str]:
     return scale, metric if unit == "-" else f"{metric} ({unit})"
 
 
-def points(spectra) -> dict[str, list[str]]:
-    return {f"{s}_{a}": [*SPECTRA[s], f"irregularity.amplitudes={a}"]
-            for a in AMPLITUDES for s in spectra}  # fmt: skip
+def chosen(spectra) -> campaign.Campaign:
+    """The campaign of some spectra (both amplitude models each) and the smooth rail."""
+    return CAMPAIGN.only([*(f"{s}_{a}" for a in AMPLITUDES for s in spectra), SMOOTH])
 
 
-def run(args, extra: list[str]) -> None:
-    """Every point, and the smooth rail (its realisations all alike: two of them)."""
-    common = ["record=[]", "frames=0", *extra]
-    todo = {**points(args.spectra.split(",")), SMOOTH: ["irregularity=none"]}
-    for name, over in todo.items():
-        print(f"== {name}", flush=True)
-        n = 2 if name == SMOOTH else args.n
-        cfg = tmem.load_config([*over, f"n_realisations={n}", *common])
-        run_study(Scenario.from_config(cfg), args.runs / name, grid_point(over, cfg))
-
-
-def table(runs: Path) -> pd.DataFrame:
+def table(points: campaign.Points) -> pd.DataFrame:
     """One row per spectrum, amplitude model and metric: n, mean, interval."""
     rows = []
-    for s in SPECTRA:
-        for a in AMPLITUDES:
-            path = runs / f"{s}_{a}" / "summary.parquet"
-            if not path.exists():
-                continue
-            summary = pd.read_parquet(path).set_index("metric")
-            for m in METRICS:
-                r = summary.loc[m]
-                rows.append({"spectrum": s, "amplitudes": a, "metric": m, "n": int(r["n"]),
-                             "mean": r["mean"], "ci_low": r["ci_low"],
-                             "ci_high": r["ci_high"]})  # fmt: skip
+    for name, summary in points.results.items():
+        if name == SMOOTH:
+            continue
+        s, a = name.rsplit("_", 1)
+        t = summary.table.set_index("metric")
+        for m in METRICS:
+            r = t.loc[m]
+            rows.append({"spectrum": s, "amplitudes": a, "metric": m, "n": int(r["n"]),
+                         "mean": r["mean"], "ci_low": r["ci_low"],
+                         "ci_high": r["ci_high"]})  # fmt: skip
     return pd.DataFrame(rows)
 
 
@@ -110,12 +93,11 @@ def equivalent_class(value: float, classes, values) -> float:
     return float(np.interp(-value, -values, classes))
 
 
-def smooth_values(runs: Path) -> dict:
-    """metric -> its value on a smooth rail (NaN where that run is missing)."""
-    path = runs / SMOOTH / "summary.parquet"
-    if not path.exists():
+def smooth_values(points: campaign.Points) -> dict:
+    """metric -> its value on a smooth rail (NaN where that point has not finished)."""
+    if SMOOTH not in points.results:
         return {m: np.nan for m in METRICS}
-    return pd.read_parquet(path).set_index("metric")["mean"].to_dict()
+    return points.results[SMOOTH].table.set_index("metric")["mean"].to_dict()
 
 
 def equivalents(t: pd.DataFrame, smooth: dict) -> pd.DataFrame:
@@ -185,12 +167,12 @@ def cell(r, scale: float) -> str:
     return f"{scale * r['mean']:.4g} [{scale * r['ci_low']:.4g}, {scale * r['ci_high']:.4g}]"
 
 
-def analyse(runs: Path, out: Path) -> None:
+def analyse(points: campaign.Points, out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
-    t = table(runs)
+    t = table(points)
     if t.empty:
-        sys.exit(f"{runs}: no finished spectra; run the study first")
-    smooth = smooth_values(runs)
+        sys.exit("no finished spectra; run the study first")
+    smooth = smooth_values(points)
     eq = equivalents(t, smooth)
     t.to_csv(out / "spectra.csv", index=False)
     eq.to_csv(out / "equivalent_class.csv", index=False)
@@ -219,7 +201,6 @@ def main(argv: list[str]) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=Path, default=HERE / "runs")
     parser.add_argument("--out", type=Path, default=HERE, help="where the tables go")
-    parser.add_argument("--n", type=int, default=1000, help="realisations per spectrum")
     parser.add_argument("--spectra", default=",".join(SPECTRA))
     parser.add_argument("--analyse", action="store_true", help="only write the tables")
     args, extra = parser.parse_known_args(argv)
@@ -228,9 +209,11 @@ def main(argv: list[str]) -> None:
         sys.exit(
             f"--spectra: {', '.join(sorted(unknown))}: each must be one of {', '.join(SPECTRA)}"
         )
-    if not args.analyse:
-        run(args, extra)
-    analyse(args.runs, args.out)
+    points = chosen(args.spectra.split(","))
+    if args.analyse:
+        analyse(campaign.stored(points, args.runs, extra), args.out)
+    else:
+        analyse(campaign.run(points, args.runs, extra), args.out)
 
 
 if __name__ == "__main__":

@@ -17,8 +17,9 @@ is read back, not run; an unfinished one resumes where its kind resumes (batches
 levels). Each point's seconds of run time, summed over the invocations that computed
 it, are kept in ``RUNS/NAME/timing.yaml``. The result is one tidy table, a row per
 point: ``point``, ``overrides``, ``kind``, ``seconds`` and the kind's row (each metric's
-statistics as ``<metric>/<statistic>``, or the rare-event answer), written to
-``RUNS/campaign.csv``, beside each point's result object (:class:`Points`).
+statistics as ``<metric>/<statistic>``, or the rare-event answer), beside each point's
+result object (:class:`Points`); ``RUNS/campaign.csv`` holds the rows of every point run
+into ``RUNS``.
 """
 
 from __future__ import annotations
@@ -95,21 +96,14 @@ class Points:
 
 def run(campaign: Campaign, runs, extra=(), progress: bool = True) -> Points:
     """Run (or resume) every point of ``campaign`` into ``runs/NAME``; returns the table
-    (also ``runs/campaign.csv``) and the points' results. ``extra``: overrides after
+    and the points' results (the rows also into ``runs/campaign.csv``). ``extra``: overrides after
     every point's (a smaller window, fewer realisations)."""
-    import tmem
-    from tmem import studies
-
     runs = Path(runs)
     # Every point is checked before any runs: a mistake at the last point costs nothing.
-    planned = {}
-    for name in campaign.points:
-        cfg = tmem.load_config(campaign.overrides(name, extra))
-        kind = studies.of(cfg)
-        scenario = kind.scenario(cfg)
+    planned = _plan(campaign, runs, extra)
+    for name, (kind, scenario) in planned.items():
         kind.check(scenario, runs / name, {})
-        planned[name] = kind, scenario
-    rows, results = [], {}
+    results = {}
     bar = tqdm(planned.items(), desc="campaign", unit="point", disable=not progress)
     for name, (kind, scenario) in bar:
         bar.set_postfix_str(name)
@@ -120,13 +114,55 @@ def run(campaign: Campaign, runs, extra=(), progress: bool = True) -> Points:
             result = kind.run(scenario, run_dir, {}, progress=progress)
             _add_seconds(run_dir, time.monotonic() - start)
         results[name] = result
+    points = _points(campaign, runs, planned, results)
+    _write_table(runs / "campaign.csv", points.table)
+    return points
+
+
+def _write_table(path: Path, table: pd.DataFrame) -> None:
+    """``table``'s rows into the table at ``path``, replacing the rows of its points: the
+    table of every point run into one directory, by whichever campaigns."""
+    if path.is_file():
+        old = pd.read_csv(path)
+        table = pd.concat([old[~old["point"].isin(table["point"])], table], ignore_index=True)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write(path, lambda p: table.to_csv(p, index=False))
+
+
+def stored(campaign: Campaign, runs, extra=()) -> Points:
+    """The points of ``campaign`` that have finished in ``runs`` (run nothing): what an
+    analysis of a campaign still under way reads."""
+    runs = Path(runs)
+    planned = _plan(campaign, runs, extra)
+    results = {name: _finished(kind, runs / name, scenario)
+               for name, (kind, scenario) in planned.items()}  # fmt: skip
+    return _points(campaign, runs, planned, {k: v for k, v in results.items() if v is not None})
+
+
+def _plan(campaign: Campaign, runs: Path, extra) -> dict:
+    """Each point's kind and scenario, by name."""
+    import tmem
+    from tmem import studies
+
+    planned = {}
+    for name in campaign.points:
+        cfg = tmem.load_config(campaign.overrides(name, extra))
+        kind = studies.of(cfg)
+        planned[name] = kind, kind.scenario(cfg)
+    return planned
+
+
+def _points(campaign: Campaign, runs: Path, planned: dict, results: dict) -> Points:
+    """The table of the points with results: point, overrides, kind, seconds, its row."""
+    from tmem import studies
+
+    rows = []
+    for name, result in results.items():
+        kind = planned[name][0]
         rows.append({"point": name, "overrides": " ".join(campaign.points[name]),
-                     "kind": studies.name(kind), "seconds": _seconds(run_dir),
+                     "kind": studies.name(kind), "seconds": _seconds(runs / name),
                      **kind.row(result)})  # fmt: skip
-    table = pd.DataFrame(rows)
-    runs.mkdir(parents=True, exist_ok=True)
-    atomic_write(runs / "campaign.csv", lambda p: table.to_csv(p, index=False))
-    return Points(table, results)
+    return Points(pd.DataFrame(rows), results)
 
 
 def _finished(kind, run_dir: Path, scenario):

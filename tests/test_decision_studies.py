@@ -50,6 +50,7 @@ def test_crossing_interpolates_log_p_and_brackets_a_bound():
             "P": [1e-3, 1e-5, np.nan],
             "ci_high": [2e-3, 3e-5, 4e-7],
             "answer": ["estimate", "estimate", "below"],
+            "window_m": 20.0,  # the runs' window: 50 passages a km
         }
     )
     # 1e-4 and 2e-6 (1e-4 per km) lie between 375 and 400, 1e-6 between 350 and 375.

@@ -4,6 +4,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 import yaml
@@ -18,9 +19,9 @@ pytestmark = pytest.mark.slow(
 
 
 def test_thesis_ch7_commands_run_and_resume(tmp_path):
-    two = 'hydra.sweeper.params={track.pad.k:"20e6,100e6"}'
-    run = [sys.executable, str(ROOT / "experiments/thesis_ch7/run.py"), "--n", "30", "--runs",
-           str(tmp_path), "--sweeps", "pad_stiffness", two, *TINY, "record=[]"]  # fmt: skip
+    run = [sys.executable, str(ROOT / "experiments/thesis_ch7/run.py"), "--runs",
+           str(tmp_path), "--sweeps", "pad_stiffness", "n_realisations=30", *TINY,
+           "record=[]"]  # fmt: skip
     proc = subprocess.run(run, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     analyse = [sys.executable, str(ROOT / "experiments/thesis_ch7/analyse.py"), "--runs",
@@ -28,15 +29,18 @@ def test_thesis_ch7_commands_run_and_resume(tmp_path):
     proc = subprocess.run(analyse, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     points = pd.read_csv(tmp_path / "out" / "points.csv")
-    assert sorted(points["value"].unique()) == [20e6, 100e6] and (points["n"] == 30).all()
+    assert sorted(points["value"].unique()) == [20e6, 40e6, 60e6, 80e6, 100e6]
+    assert (points["n"] == 30).all()
     # A stiffer pad deflects the rail less, realisation by realisation: the claim holds.
     assert "| 7.3.1 | rail displacement decreases as k1 increases |" in proc.stdout
     row = [line for line in proc.stdout.splitlines() if "rail displacement decreases" in line]
     assert row[0].endswith("| confirmed |")
     assert (tmp_path / "out" / "pad_stiffness.png").stat().st_size > 0
-    # The same command again has nothing left to compute.
+    # The same command again has nothing left to compute: every point is read back.
+    stored = {p: p.stat().st_mtime_ns for p in tmp_path.glob("*/summary.parquet")}
     again = subprocess.run(run, capture_output=True, text=True, timeout=600)
-    assert again.returncode == 0 and "30/30" in again.stderr
+    assert again.returncode == 0 and len(stored) == 5
+    assert {p: p.stat().st_mtime_ns for p in stored} == stored
 
 
 def test_validation_wang_command_runs(tmp_path):
@@ -84,9 +88,9 @@ def test_sensitivity_command_runs_resumes_and_reports(tmp_path):
 
 
 def test_speed_command_runs(tmp_path):
-    command = [sys.executable, str(ROOT / "experiments/speed/run.py"), "--n", "3", "--speeds",
-               "200,300", "--runs", str(tmp_path / "runs"), "--out", str(tmp_path), *TINY,
-               "record=[]"]  # fmt: skip
+    command = [sys.executable, str(ROOT / "experiments/speed/run.py"), "--speeds", "200,300",
+               "--runs", str(tmp_path / "runs"), "--out", str(tmp_path), "n_realisations=3",
+               *TINY, "record=[]"]  # fmt: skip
     proc = subprocess.run(command, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     table = pd.read_csv(tmp_path / "speed.csv")
@@ -139,16 +143,20 @@ def test_rare_event_commands_run_and_report(tmp_path):
 def test_train_command_runs(tmp_path):
     """Two train lengths, two speeds, both sweeps with three cars: the tables, the paired
     shortfall of one car and the ranking come out (tiny shapes)."""
-    command = [sys.executable, str(ROOT / "experiments/train/run.py"), "--n", "4", "--cars",
-               "1,3", "--speeds", "200,350", "--runs", str(tmp_path / "runs"), "--out",
-               str(tmp_path), *TINY]  # fmt: skip
+    command = [sys.executable, str(ROOT / "experiments/train/run.py"), "--cars", "1,3",
+               "--speeds", "200,350", "--runs", str(tmp_path / "runs"), "--out",
+               str(tmp_path), "n_realisations=4", *TINY]  # fmt: skip
     proc = subprocess.run(command, capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr
     table = pd.read_csv(tmp_path / "train.csv")
     assert sorted(table["cars"].unique()) == [1, 3] and (table["n"] == 4).all()
     assert {"pad_force_max", "sperling_wz", "subgrade_stress_max"} <= set(table["metric"])
-    short = pd.read_csv(tmp_path / "underestimate.csv")
-    assert (short["cars"] == 3).all() and len(short) == 2 * table["metric"].nunique()
+    # A change relative to one car for every speed and metric whose one-car mean is not
+    # 0 (on the tests' 2 m window the Sperling index is 0 at 350 km/h: no ride band).
+    more = pd.read_csv(tmp_path / "underestimate.csv")
+    one = table[(table["cars"] == 1) & (table["mean"] != 0)]
+    assert (more["cars"] == 3).all() and np.isfinite(more["more_than_one_car"]).all()
+    assert set(zip(more["speed_kmh"], more["metric"])) == set(zip(one["speed_kmh"], one["metric"]))
     ranking = pd.read_csv(tmp_path / "ranking.csv")
     assert list(ranking["sweep"]) == ["subgrade", "pad_stiffness"]
     assert ranking["change_over_range"].notna().all()

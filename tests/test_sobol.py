@@ -17,7 +17,7 @@ SOBOL = ["+study=sobol"]
 def test_indices_match_closed_form_of_an_interacting_function():
     """Y = x1 + x2 + x1 x2 (+ 0 x3), x uniform on [-1, 1]: Var x = 1/3, Var x1 x2 = 1/9,
     Var Y = 7/9, so S1 = (3/7, 3/7, 0) and ST = (4/7, 4/7, 0)."""
-    d = Design(("a", "b", "c"), ((-1.0, 1.0),) * 3, n_base=1024, seed=3)
+    d = Design(("a", "b", "c"), ((-1.0, 1.0),) * 3, 1024, 3, ("rail_displacement_max",))
     x = d.samples()
     y = x[:, 0] + x[:, 1] + x[:, 0] * x[:, 1]
     per_sample = pd.DataFrame({"sample": np.arange(d.n_samples), "n": 1})

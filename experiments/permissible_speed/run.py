@@ -29,6 +29,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from tmem.store import read_config  # noqa: E402
 from tmem.studies import campaign  # noqa: E402
 from tmem.studies.rare_event import AT_LEAST_HALF, BOUND, Result  # noqa: E402
 
@@ -54,7 +55,7 @@ TARGETS = (1e-4, 1e-6)  # P per passage
 #: The window: 20 m recorded after the default 20 m lead-in, where subset simulation was
 #: checked against 20,000 plain passages (experiments/rare_event, 5b).
 WINDOW = ["simulation.travel=20"]
-PER_KM = 1000.0 / 20.0  # passages of 20 m in a km: P per km ~ PER_KM * P (P << 1)
+KM = 1000.0  # m: P per km ~ (KM / window) P for P << 1, the window a run's own
 
 
 def overrides(quality: str, speed: float, args, extra: list[str]) -> list[str]:
@@ -86,7 +87,9 @@ def run_one(quality: str, speed: float, args, extra: list[str]) -> dict:
     print(f"== {quality} at {speed:g} km/h: {args.runs / name}", flush=True)
     point = campaign.Campaign({name: tuple(overrides(quality, speed, args, extra))})
     points = campaign.run(point, args.runs, progress=not args.quiet)
-    row = {**answer(points.results[name]), "seconds": float(points.table["seconds"].iloc[0])}
+    window = read_config(args.runs / name)["simulation"]["travel"]  # m, the run's own
+    row = {**answer(points.results[name]), "seconds": float(points.table["seconds"].iloc[0]),
+           "window_m": float(window)}  # fmt: skip
     print(f"   P = {row['P']:.3g} [{row['ci_low']:.3g}, {row['ci_high']:.3g}] in "
           f"{row['seconds']:.0f} s", flush=True)  # fmt: skip
     return row
@@ -128,21 +131,30 @@ def refinements(rows: pd.DataFrame, gap: float) -> list[float]:
     v = g["speed_kmh"].to_numpy(float)
     curve = np.where(g["answer"] == "below", g["ci_high"], g["P"])
     out = set()
-    for target in (*TARGETS, TARGETS[0] / PER_KM):
+    for target in (*TARGETS, TARGETS[0] / per_km(g)):
         i = bracket(curve, target)
         if 0 <= i < len(v) - 1 and v[i + 1] - v[i] > gap:
             out.add((v[i] + v[i + 1]) / 2)
     return sorted(out, reverse=True)
 
 
+def per_km(rows: pd.DataFrame) -> float:
+    """Passages of the runs' window in a km (``window_m``, from each run's stored config:
+    one window for all of ``rows``)."""
+    windows = set(rows["window_m"])
+    if len(windows) != 1:
+        raise ValueError(f"runs of several windows {sorted(windows)} m: no one per-km factor")
+    return KM / windows.pop()
+
+
 def crossings(table: pd.DataFrame) -> pd.DataFrame:
     """Per quality and target (per passage, and per km for 1e-4): the crossing speed and
     its interval, from the curves of ``P`` and of its interval's two ends."""
     rows = []
-    targets = [(t, "passage", 1.0) for t in TARGETS] + [(TARGETS[0], "km", PER_KM)]
     for quality, g in table.groupby("quality", sort=False):
         g = g.sort_values("speed_kmh")
         v = g["speed_kmh"].to_numpy()
+        targets = [(t, "passage", 1.0) for t in TARGETS] + [(TARGETS[0], "km", per_km(g))]
         for target, per, scale in targets:
             rows.append({
                 "quality": quality, "target": target, "per": per,

@@ -1,7 +1,8 @@
 """Rare events: subset simulation checked against brute force and importance sampling on
 the model, its cost at 1e-6, and the findings (issue: items 5b-5d and 6).
 
-Runs, into ``runs/`` beside this file (not in git; each resumable: rerun the command):
+Runs, the points of a campaign in this process (:mod:`tmem.studies.campaign`), into
+``runs/`` beside this file (not in git; each resumable: rerun the command):
 
 - ``mc_400_short``: plain Monte Carlo, 20,000 realisations at 400 km/h on a short window
   (20 m recorded after the default 20 m lead-in);
@@ -26,7 +27,6 @@ then writes ``results.md`` (the tables of the README) and ``findings.csv`` here.
 from __future__ import annotations
 
 import argparse
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -38,6 +38,7 @@ import tmem
 from tmem import subset
 from tmem.scenario import Scenario
 from tmem.stats import wilson_interval
+from tmem.studies.campaign import Campaign, run
 from tmem.studies.rare_event import BOUND, Evaluator, Result, merge_runs
 
 HERE = Path(__file__).resolve().parent
@@ -51,12 +52,13 @@ RARE = ["+study=rare_event", "rare_event.metric=unloading_rate"]
 IS_SAMPLES = 2000
 #: Independent subset runs at the brute-force threshold, merged (seed 0 is ss_400_short_b).
 SEEDS_B = (0, 1, 2, 3, 4)
+MC = "mc_400_short"  # the plain study of the short window
 
 
 def runs(args) -> dict[str, list[str]]:
     """Each run's overrides."""
     out = {
-        "mc_400_short": [*SHORT, f"n_realisations={args.mc}"],
+        MC: [*SHORT, f"n_realisations={args.mc}"],
         "ss_400_short_b": [*SHORT, *RARE, f"rare_event.threshold={args.t_brute}"],
         "ss_400_short_deep": [*SHORT, *RARE, f"rare_event.threshold={args.t_deep}"],
     }
@@ -80,22 +82,17 @@ def runs(args) -> dict[str, list[str]]:
 N_FACTOR = {"ss_400_fixed": 1.5, "ss_200_fixed": 0.5, "ss_200_gaussian": 0.5}
 
 
-def command(name: str, overrides: list[str], args, extra: list[str]) -> list[str]:
-    n = max(int(args.n * N_FACTOR.get(name, 1.0)), 20)
-    more = [f"rare_event.n_per_level={n}"] if name.startswith("ss_") else []
-    if name.startswith("ss_400_short"):
-        more.append(f"rare_event.compare={args.runs / 'mc_400_short'}")
-    return [sys.executable, "-m", "tmem.experiment", *overrides, *more, *extra,
-            f"hydra.run.dir={args.runs / name}"]  # fmt: skip
-
-
-def run(name: str, cmd: list[str]) -> float:
-    start = time.monotonic()
-    print(f"== {name}: {' '.join(cmd[2:])}", flush=True)
-    proc = subprocess.run(cmd)
-    if proc.returncode != 0:
-        sys.exit(f"{name} failed ({proc.returncode})")
-    return time.monotonic() - start
+def points(args, extra: list[str]) -> Campaign:
+    """The runs as a campaign's points: each run's overrides with its N per level (and,
+    on the short window, the plain study to draw over), then ``extra``."""
+    out = {}
+    for name, overrides in runs(args).items():
+        n = max(int(args.n * N_FACTOR.get(name, 1.0)), 20)
+        more = [f"rare_event.n_per_level={n}"] if name.startswith("ss_") else []
+        if name.startswith("ss_400_short"):
+            more.append(f"rare_event.compare={args.runs / 'mc_400_short'}")
+        out[name] = (*overrides, *more, *extra)
+    return Campaign(out)
 
 
 def importance(args, overrides: list[str], shift: str) -> dict:
@@ -249,16 +246,17 @@ def main(argv: list[str]) -> None:
     args, extra = parser.parse_known_args(argv)
     if args.report:
         return report(args)
-    plan = runs(args)
-    only = [n for n in args.only.split(",") if n] or list(plan)
-    for name in only:
-        seconds = run(name, command(name, plan[name], args, extra))
-        print(f"== {name}: {seconds:.0f} s", flush=True)
-        if name == "ss_400_short_deep":
-            over = command(name, plan[name], args, extra)[3:-1]
-            table = pd.DataFrame([importance(args, over, shift) for shift in ("least", "mean")])
-            table.to_csv(args.runs / "is_400_short_deep.csv", index=False)
-            print(table.to_string(index=False), flush=True)
+    campaign = points(args, extra)
+    only = [n for n in args.only.split(",") if n] or list(campaign.points)
+    # The short-window subset runs draw over the plain study: it runs first.
+    for names in ([n for n in only if n == MC], [n for n in only if n != MC]):
+        if names:
+            run(campaign.only(names), args.runs)
+    if "ss_400_short_deep" in only:
+        over = list(campaign.points["ss_400_short_deep"])
+        table = pd.DataFrame([importance(args, over, shift) for shift in ("least", "mean")])
+        table.to_csv(args.runs / "is_400_short_deep.csv", index=False)
+        print(table.to_string(index=False), flush=True)
     report(args)
 
 

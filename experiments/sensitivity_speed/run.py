@@ -1,7 +1,8 @@
 """The ranking at speed: Sobol indices of the six track parameters and the speed together,
 their interactions, and the one-at-a-time changes at 350 km/h beside those at 200 km/h.
 
-1. ``sobol``: ``python -m tmem.sensitivity`` with the speed (160-400 km/h) as a seventh
+1. ``sobol``: the Sobol study (``+study=sobol``; its samples the points of a campaign run
+   in this process, :mod:`tmem.studies.campaign`) with the speed (160-400 km/h) as a seventh
    parameter and four outputs (the rail displacement, the maximum contact force, the
    unloading rate and the subgrade stress). Besides SALib's S1 and ST, the interaction
    ``ST - S1`` of each parameter gets its own interval, from the same bootstrap over the
@@ -15,8 +16,8 @@ their interactions, and the one-at-a-time changes at 350 km/h beside those at 20
 
 Every run goes into ``runs/`` beside this file (not in git; resumable: rerun the command
 and every finished sample and batch is kept). Then it writes here ``sobol.csv``,
-``oat.csv``, ``sobol.png`` and ``oat.png``, and copies the sensitivity study's
-``report.md`` and figures into ``sobol/``.
+``oat.csv``, ``sobol.png`` and ``oat.png``, and, for the whole design, the Sobol study's
+``report.md``, its tables and figures into ``sobol/``.
 
     python experiments/sensitivity_speed/run.py                  # the study, resumable
     python experiments/sensitivity_speed/run.py --analyse        # tables of finished runs
@@ -27,8 +28,6 @@ and every finished sample and batch is kept). Then it writes here ``sobol.csv``,
 from __future__ import annotations
 
 import argparse
-import shutil
-import subprocess
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -39,37 +38,45 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+from omegaconf import OmegaConf  # noqa: E402
 from scipy.stats import norm  # noqa: E402
 
 import tmem  # noqa: E402
 from tmem.grid import grid_point  # noqa: E402
-from tmem.scenario import Scenario  # noqa: E402
+from tmem.scenario import Outputs, Scenario  # noqa: E402
 from tmem.stats import summary  # noqa: E402
-from tmem.studies.sobol import RESAMPLES, SAMPLE_KEY, stored_design  # noqa: E402
+from tmem.studies.campaign import Campaign, run  # noqa: E402
+from tmem.studies.sobol import (  # noqa: E402
+    RESAMPLES,
+    SAMPLE_KEY,
+    design,
+    stored_design,
+    write_sensitivity,
+)
 from tmem.studies.sobol import indices as sobol_indices  # noqa: E402
 from tmem.studies.sobol import outputs as sobol_outputs  # noqa: E402
 from tmem.study import run_study  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
-#: config key -> (thesis symbol, [low, high] in SI): the chapter 7 ranges
-#: (conf/study/sobol.yaml) and the speed.
-PARAMETERS = {
-    "track.pad.k": ("k1", (20e6, 100e6)),
-    "track.pad.c": ("c1", (20e3, 100e3)),
-    "track.mortar.k": ("k2", (500e6, 1300e6)),
-    "track.mortar.c": ("c2", (40e3, 120e3)),
-    "track.subgrade.k": ("k3", (20e6, 100e6)),
-    "track.subgrade.c": ("c3", (50e3, 130e3)),
-    "speed_kmh": ("V", (160.0, 400.0)),
-}
+#: The thesis's symbol of each parameter.
+SYMBOLS = {"track.pad.k": "k1", "track.pad.c": "c1", "track.mortar.k": "k2",
+           "track.mortar.c": "c2", "track.subgrade.k": "k3", "track.subgrade.c": "c3",
+           "speed_kmh": "V"}  # fmt: skip
+#: The speed's range (km/h), added to the Sobol study's own parameters.
+SPEED_RANGE = (160.0, 400.0)
+
+
+def sobol_parameters() -> dict:
+    """config key -> (thesis symbol, (low, high) in SI): the chapter 7 ranges, as
+    conf/study/sobol.yaml states them, and the speed."""
+    ranges = OmegaConf.to_container(tmem.load_config(["+study=sobol"]).sensitivity.parameters)
+    out = {k: (SYMBOLS[k], tuple(v)) for k, v in ranges.items() if v is not None}
+    return {**out, "speed_kmh": (SYMBOLS["speed_kmh"], SPEED_RANGE)}
+
+
+PARAMETERS = sobol_parameters()
 OUTPUTS = ("rail_displacement_max", "contact_force_max", "unloading_rate", "subgrade_stress_max")
 OAT_SPEEDS = (200, 350)  # km/h
-
-
-def run(args: list[str], module: str) -> None:
-    command = [sys.executable, "-m", module, *args]
-    print("+", " ".join(command[1:]), flush=True)
-    subprocess.run(command, check=True)
 
 
 def chosen(args) -> dict:
@@ -81,20 +88,23 @@ def chosen(args) -> dict:
     return out
 
 
-def run_sobol(args, extra: list[str]) -> None:
-    # The six track parameters and their ranges are conf/study/sobol.yaml's.
-    # The speed is added to them; a parameter left out of --params is set to null.
+def sobol_campaign(args, extra: list[str]) -> Campaign:
+    """The Sobol design's samples as a campaign's points, each named by its index as
+    ``python -m tmem.sensitivity`` names its jobs: the six track parameters and their
+    ranges are conf/study/sobol.yaml's, the speed is added to them, and a parameter left
+    out of ``--params`` is set to null."""
     lo, hi = PARAMETERS["speed_kmh"][1]
     nulls = ",".join(f"{k}:null" for k in PARAMETERS if k not in chosen(args))
     speed = (
         [f"+sensitivity.parameters.speed_kmh=[{lo},{hi}]"] if "speed_kmh" in chosen(args) else []
     )
     drop = [f"sensitivity.parameters={{{nulls}}}"] if nulls else []
-    run([*speed, *drop,
-         f"sensitivity.outputs=[{','.join(OUTPUTS)}]", f"sensitivity.n_base={args.n_base}",
-         f"n_realisations={args.r}", f"solver.batch_size={args.r}",
-         f"solver.lanes={max(args.r // 2, 1)}",  # two blocks: one per core
-         f"hydra.sweep.dir={args.runs / 'sobol'}", *extra], "tmem.sensitivity")  # fmt: skip
+    common = ["+study=sobol", *speed, *drop,
+              f"sensitivity.outputs=[{','.join(OUTPUTS)}]", f"sensitivity.n_base={args.n_base}",
+              f"n_realisations={args.r}", f"solver.batch_size={args.r}",
+              f"solver.lanes={max(args.r // 2, 1)}"]  # two blocks: one per core  # fmt: skip
+    n = design(tmem.load_config([*common, *extra])).n_samples
+    return Campaign({str(k): (f"{SAMPLE_KEY}={k}",) for k in range(n)}, tuple(common))
 
 
 def oat_points(parameters: dict) -> dict[str, list[str]]:
@@ -154,59 +164,57 @@ def interactions(samples: pd.DataFrame, keys: list[str], confidence: float, seed
     return pd.DataFrame(rows)
 
 
-def finished_prefix(sobol: Path):
-    """``(design, per_sample)`` of the longest finished prefix of a sensitivity sweep. The
-    Saltelli design of ``N'`` base samples is the first ``N' (D + 2)`` samples of that of
-    ``N`` (SALib's scrambled sequence, drawn in order), so a study stopped part way is
-    analysed at the largest power of two ``N'`` whose samples have all finished."""
-    d = stored_design(sobol / "0")
-    done = {int(p.parent.name) for p in sobol.glob("*/summary.parquet")}
+def finished_prefix(samples: pd.DataFrame, d, confidence: float):
+    """``(design, per_sample)`` of the longest finished prefix of the design's samples
+    (``samples``: the campaign's table, a row per finished sample). The Saltelli design
+    of ``N'`` base samples is the first ``N' (D + 2)`` samples of that of ``N`` (SALib's
+    scrambled sequence, drawn in order), so a study stopped part way is analysed at the
+    largest power of two ``N'`` whose samples have all finished."""
+    done = set(samples[SAMPLE_KEY].astype(int))
     n = d.n_base
     while n >= 2 and not set(range(n * (len(d.keys) + 2))) <= done:
         n //= 2
     if n < 2:
-        sys.exit(f"{sobol}: fewer than N = 2 base samples finished; run the study first")
+        sys.exit("fewer than N = 2 base samples finished; run the study first")
     d = replace(d, n_base=n)
-    rows = []
-    for k in range(d.n_samples):
-        summary = pd.read_parquet(sobol / str(k) / "summary.parquet").set_index("metric")
-        row = {SAMPLE_KEY: k, "n": int(summary["n"].max())}
-        for m in d.outputs:
-            row.update({f"{m}/{c}": summary.loc[m, c] for c in ("mean", "ci_low", "ci_high")})
-        rows.append(row)
-    return d, sobol_outputs(pd.DataFrame(rows), d, 0.95)
+    prefix = samples[samples[SAMPLE_KEY].astype(int) < d.n_samples]
+    return d, sobol_outputs(prefix, d, confidence)
 
 
 def sobol_table(runs: Path, out: Path) -> pd.DataFrame:
-    """SALib's indices of the finished design, and the interactions with intervals."""
+    """SALib's indices of the finished design (the campaign's table of its samples), and
+    the interactions with intervals; for the whole design, the study's own report."""
     sobol = runs / "sobol"
-    d, per_sample = finished_prefix(sobol)
-    idx = sobol_indices(per_sample, d, 0.95)
+    full = stored_design(sobol / "0")
+    confidence = Outputs.stored(sobol / "0").statistics.confidence
+    samples = pd.read_csv(sobol / "campaign.csv")
+    d, per_sample = finished_prefix(samples, full, confidence)
+    idx = sobol_indices(per_sample, d, confidence)
     keys = list(d.keys)
-    table = idx.merge(interactions(per_sample, keys, 0.95, seed=1), on=["output", "parameter"])
+    table = idx.merge(interactions(per_sample, keys, confidence, seed=1),
+                      on=["output", "parameter"])  # fmt: skip
     # The recomputed indices are SALib's: the interactions are of the same estimates.
     assert np.allclose(table["S1"], table["S1_check"], atol=1e-9, rtol=0)
     assert np.allclose(table["ST"], table["ST_check"], atol=1e-9, rtol=0)
     table = table.drop(columns=["S1_check", "ST_check"]).assign(n_base=d.n_base)
-    if (sobol / "report.md").exists():  # the whole design: the study's own report
+    if d.n_base == full.n_base:  # the whole design: the study's own report
         (out / "sobol").mkdir(parents=True, exist_ok=True)
-        for name in ("report.md", "samples.csv", "sensitivity.csv"):
-            shutil.copy(sobol / name, out / "sobol" / name)
-        shutil.copytree(sobol / "figures", out / "sobol" / "figures", dirs_exist_ok=True)
+        write_sensitivity(out / "sobol", samples, d, confidence)
     return table
 
 
 # -- one at a time ----------------------------------------------------------------------
 def oat_table(runs: Path) -> pd.DataFrame:
     """Per speed, output and parameter: the paired change from the low to the high end of
-    the range over the default point's mean, its 95 % t-interval, and the one-at-a-time
-    index."""
+    the range over the default point's mean, its t-interval (at the confidence the
+    default point's stored config states), and the one-at-a-time index."""
 
     def rows(name: str) -> pd.DataFrame:
         return pd.read_parquet(runs / "oat" / name / "realisations.parquet").set_index(
             "realisation"
         )
 
+    confidence = Outputs.stored(runs / "oat" / f"default_{OAT_SPEEDS[0]}").statistics.confidence
     out = []
     for key, (symbol, _) in PARAMETERS.items():
         if key == "speed_kmh" or not (runs / "oat" / f"{symbol}_low_{OAT_SPEEDS[0]}").exists():
@@ -217,7 +225,7 @@ def oat_table(runs: Path) -> pd.DataFrame:
             both = low.index.intersection(high.index)
             for name in OUTPUTS:
                 d = (high.loc[both, name] - low.loc[both, name]).to_numpy() / mid[name].mean()
-                s = summary(d)
+                s = summary(d, confidence)
                 out.append({"speed_kmh": speed, "output": name, "symbol": symbol,
                             "parameter": key, "n": len(both), "change": s["mean"],
                             "change_low": s["ci_low"], "change_high": s["ci_high"],
@@ -317,7 +325,7 @@ def main(argv: list[str]) -> None:
     args, extra = parser.parse_known_args(argv)
     if not args.analyse:
         if args.only != "oat":
-            run_sobol(args, extra)
+            run(sobol_campaign(args, extra), args.runs / "sobol", extra)
         if args.only != "sobol":
             run_oat(args, extra)
     analyse(args.runs, args.out)

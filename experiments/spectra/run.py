@@ -211,7 +211,7 @@ def main(argv: list[str]) -> None:
         )
     points = chosen(args.spectra.split(","))
     if args.analyse:
-        analyse(campaign.stored(points, args.runs, extra), args.out)
+        analyse(campaign.stored(points, args.runs), args.out)
     else:
         analyse(campaign.run(points, args.runs, extra), args.out)
 

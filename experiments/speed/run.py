@@ -1,22 +1,20 @@
 """Speed study: 160-400 km/h (the thesis's future work), with intervals, and the track's
 critical speed.
 
-Runs ``python -m tmem.experiment +sweep=speed`` at nine speeds with common random numbers
-(realisation ``i`` has the same profile, in metres of track, at every speed) into
-``runs/`` beside this file (not in git; resumable: rerun the command and every finished
-batch is kept), then writes ``speed.csv`` (mean and 95 % interval of each metric per
-speed), ``speed.png`` and ``dispersion.png`` (the phase velocity of the track's free waves,
-whose least value is the critical speed) here.
+Runs nine speeds, the points of a campaign in this process (:mod:`tmem.studies.campaign`),
+with common random numbers (realisation ``i`` has the same profile, in metres of track,
+at every speed) into ``runs/speed_V`` beside this file (not in git; resumable: rerun the
+command and every finished point and batch is kept), then writes ``speed.csv`` (mean and
+95 % interval of each metric per speed), ``speed.png`` and ``dispersion.png`` (the phase
+velocity of the track's free waves, whose least value is the critical speed) here.
 
     python experiments/speed/run.py                       # 512 realisations per speed
-    python experiments/speed/run.py --n 8 --out /tmp/speed simulation.travel=5   # a look
+    python experiments/speed/run.py --out /tmp/speed n_realisations=8 simulation.travel=5
 """
 
 from __future__ import annotations
 
 import argparse
-import subprocess
-import sys
 from pathlib import Path
 
 import matplotlib
@@ -31,7 +29,7 @@ from tmem.metrics import HEADLINE  # noqa: E402
 from tmem.model.dispersion import K_RANGE, critical_speed, phase_velocity  # noqa: E402
 from tmem.scenario import track_params  # noqa: E402
 from tmem.store import read_config  # noqa: E402
-from tmem.sweep import job_dirs  # noqa: E402
+from tmem.studies.campaign import Campaign, Points, run  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 SPEEDS = (160, 190, 220, 250, 280, 310, 340, 370, 400)  # km/h
@@ -45,24 +43,23 @@ PANELS = {
 RATE = "wheel_load_reduction_rate"
 
 
-def run(n: int, runs: Path, speeds: str, extra: list[str]) -> None:
-    command = [sys.executable, "-m", "tmem.experiment", "+sweep=speed",
-               f"hydra.sweeper.params={{speed_kmh:'{speeds}'}}", f"n_realisations={n}",
-               f"hydra.sweep.dir={runs}", *extra]  # fmt: skip
-    print("+", " ".join(command[1:]), flush=True)
-    subprocess.run(command, check=True)
+def campaign(speeds) -> Campaign:
+    """One point per speed (km/h), ``speed_V``, 512 realisations each."""
+    points = {f"speed_{v:g}": (f"speed_kmh={v:g}",) for v in speeds}
+    return Campaign(points, ("n_realisations=512",))
 
 
-def table(runs: Path) -> pd.DataFrame:
-    """One row per speed and metric: mean, interval, n (from the sweep table)."""
-    sweep = pd.read_csv(runs / "sweep.csv").sort_values("speed_kmh")
+def table(points: Points) -> pd.DataFrame:
+    """One row per speed and metric: mean, interval, n (from each point's summary)."""
     rows = []
-    for _, r in sweep.iterrows():
+    for summary in points.results.values():
+        speed = read_config(summary.run_dir)["speed_kmh"]
+        t = summary.table.set_index("metric")
         for m in (*PANELS, "carbody_acc_rms", RATE):
-            rows.append({"speed_kmh": r["speed_kmh"], "n": r["n"], "metric": m,
-                         "mean": r[f"{m}/mean"], "ci_low": r[f"{m}/ci_low"],
-                         "ci_high": r[f"{m}/ci_high"]})  # fmt: skip
-    return pd.DataFrame(rows)
+            r = t.loc[m]
+            rows.append({"speed_kmh": speed, "n": summary.n, "metric": m, "mean": r["mean"],
+                         "ci_low": r["ci_low"], "ci_high": r["ci_high"]})  # fmt: skip
+    return pd.DataFrame(rows).sort_values(["speed_kmh"], kind="stable", ignore_index=True)
 
 
 def figures(t: pd.DataFrame, v_cr: float, params, out: Path) -> None:
@@ -97,10 +94,10 @@ def figures(t: pd.DataFrame, v_cr: float, params, out: Path) -> None:
     plt.close(fig)
 
 
-def analyse(runs: Path, out: Path) -> pd.DataFrame:
+def analyse(points: Points, out: Path) -> pd.DataFrame:
     out.mkdir(parents=True, exist_ok=True)
-    t = table(runs)
-    job = job_dirs(runs)[0]
+    t = table(points)
+    job = next(iter(points.results.values())).run_dir
     params = track_params(validated(read_config(job), str(job / "config.yaml")))
     v_cr = critical_speed(params)
     t["speed_over_critical"] = t["speed_kmh"] / (v_cr * 3.6)
@@ -114,10 +111,9 @@ def analyse(runs: Path, out: Path) -> pd.DataFrame:
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--n", type=int, default=512, help="realisations per speed")
-    parser.add_argument("--runs", type=Path, default=HERE / "runs", help="sweep directory")
+    parser.add_argument("--runs", type=Path, default=HERE / "runs", help="the points' runs")
     parser.add_argument("--out", type=Path, default=HERE, help="where the results go")
     parser.add_argument("--speeds", default=",".join(map(str, SPEEDS)), help="km/h, a,b,...")
     args, extra = parser.parse_known_args()
-    run(args.n, args.runs, args.speeds, extra)
-    analyse(args.runs, args.out)
+    speeds = [float(v) for v in args.speeds.split(",")]
+    analyse(run(campaign(speeds), args.runs, extra), args.out)

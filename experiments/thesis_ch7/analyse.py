@@ -23,11 +23,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+from omegaconf import OmegaConf  # noqa: E402
+from run import campaign  # noqa: E402  (this folder's run.py: the points)
 from scipy import stats as sps  # noqa: E402
 
 from tmem import stats  # noqa: E402
-from tmem.store import Store, read_point  # noqa: E402
-from tmem.sweep import job_dirs  # noqa: E402
+from tmem.store import read_config  # noqa: E402
+from tmem.studies.campaign import stored, sweep_points  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 #: sweep -> (config key, thesis symbol, display unit, display scale)
@@ -128,14 +130,16 @@ CLAIMS = [
 
 
 def load(runs: Path) -> dict[str, list[tuple[float, pd.DataFrame]]]:
-    """Per sweep found under ``runs``: ``[(value, rows sorted by realisation)]`` by value."""
+    """Per sweep with finished points under ``runs``: ``[(value, rows sorted by
+    realisation)]`` by value."""
+    points = stored(campaign(SWEEPS), runs)
     out = {}
     for name, (key, *_) in SWEEPS.items():
-        jobs = job_dirs(runs / name) if (runs / name).is_dir() else []
-        points = [(float(read_point(j)[key]), Store.open(j).rows()) for j in jobs]
-        points = [(v, rows) for v, rows in points if len(rows)]
-        if points:
-            out[name] = sorted(points, key=lambda p: p[0])
+        found = [points.results[p] for p in sweep_points(name)[1] if p in points.results]
+        values = [OmegaConf.select(OmegaConf.create(read_config(s.run_dir)), key) for s in found]
+        pts = [(float(v), s.rows()) for v, s in zip(values, found) if s.n]
+        if pts:
+            out[name] = sorted(pts, key=lambda p: p[0])
     return out
 
 

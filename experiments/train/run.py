@@ -2,28 +2,28 @@
 ranking for the subgrade stress under a three-car train.
 
 1. ``cars``: CRH3 trains of 1, 3 and 8 cars at 200 and 350 km/h on the Chinese mean
-   spectrum (a Hydra multirun with common random numbers: realisation ``i`` has the same
-   profile, in metres of track, at every grid point, so one car and a train are compared
-   realisation by realisation; the one car runs where the middle car of three does).
-2. ``subgrade`` and ``pad_stiffness``: the chapter-7 sweeps (k3 20-100 MN/m^2, k1 20-100
-   MN/m) with ``vehicle.cars=3``.
+   spectrum (with common random numbers: realisation ``i`` has the same profile, in
+   metres of track, at every point, so one car and a train are compared realisation by
+   realisation; the one car runs where the middle car of three does).
+2. ``subgrade`` and ``pad_stiffness``: the chapter-7 sweeps (their values from
+   ``conf/sweep/``: k3 20-100 MN/m^2, k1 20-100 MN/m) with ``vehicle.cars=3``.
 
-Every run goes into ``runs/`` beside this file (not in git; resumable: rerun the command
-and every finished batch is kept). Then it writes here ``train.csv`` (mean and 95 %
+Every point is a study of one campaign run in this process (:mod:`tmem.studies.campaign`)
+into ``runs/NAME`` beside this file (not in git; resumable: rerun the command and every
+finished point and batch is kept). Then it writes here ``train.csv`` (mean and 95 %
 interval of each metric per train and speed), ``underestimate.csv`` (how much more a
 train's mean is than one car's, with the paired interval), ``middle_car.csv`` (the same
 for the middle car of three, on its own wheels), ``ranking.csv`` (the change of
 the subgrade stress over each sweep's range), ``train.png`` and ``ranking.png``.
 
     python experiments/train/run.py                        # 512 realisations per point
-    python experiments/train/run.py --n 4 --runs /tmp/t/runs --out /tmp/t simulation.travel=5
+    python experiments/train/run.py --runs /tmp/t/runs --out /tmp/t n_realisations=4 \\
+        simulation.travel=5                                # a look
 """
 
 from __future__ import annotations
 
 import argparse
-import subprocess
-import sys
 from pathlib import Path
 
 import matplotlib
@@ -32,12 +32,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+from omegaconf import OmegaConf  # noqa: E402
 
 from tmem.metrics import HEADLINE  # noqa: E402
 from tmem.model.vehicle import GRAVITY  # noqa: E402
 from tmem.stats import summary  # noqa: E402
-from tmem.store import read_config, read_point  # noqa: E402
-from tmem.sweep import job_dirs  # noqa: E402
+from tmem.store import read_config  # noqa: E402
+from tmem.studies.campaign import Campaign, Points, run, sweep_points  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 CARS = "1,3,8"
@@ -54,23 +55,43 @@ METRICS = ("rail_displacement_max", "slab_displacement_max", "base_displacement_
 MIDDLE = ("contact_force_max", "unloading_rate", "carbody_acc_max", "sperling_wz")
 
 
-def run(args: list[str]) -> None:
-    command = [sys.executable, "-m", "tmem.experiment", *args]
-    print("+", " ".join(command[1:]), flush=True)
-    subprocess.run(command, check=True)
+def campaign(cars, speeds) -> Campaign:
+    """The points: ``cars{C}_{V}`` for each train length and speed; ``SWEEP_{VALUE}`` for
+    each sweep's values with three cars at 200 km/h."""
+    points = {f"cars{c}_{v}": (f"vehicle.cars={c}", f"speed_kmh={v}")
+              for c in cars for v in speeds}  # fmt: skip
+    for name in SWEEPS:
+        points.update(sweep_points(name, ("vehicle.cars=3", "record=[]"))[1])
+    return Campaign(points, ("n_realisations=512",))
 
 
-def rows_of(runs: Path) -> pd.DataFrame:
-    """Every realisation's row of every job of a sweep directory (a row holds its grid
-    point's coordinates)."""
-    return pd.concat([pd.read_parquet(job / "realisations.parquet") for job in job_dirs(runs)],
-                     ignore_index=True)  # fmt: skip
+def rows_of(points: Points, prefix: str, keys) -> pd.DataFrame:
+    """Every realisation's row of the points named ``prefix...``, with each point's
+    values of ``keys`` (config keys, from its stored config) as columns."""
+    frames = []
+    for name, result in points.results.items():
+        if name.startswith(prefix):
+            config = read_config(result.run_dir)
+            coords = {k: OmegaConf.select(OmegaConf.create(config), k) for k in keys}
+            frames.append(result.rows().assign(**coords))
+    return pd.concat(frames, ignore_index=True)
 
 
 def interval(x: np.ndarray) -> tuple[float, float, float]:
     """Mean and its 95 % t-interval (:func:`tmem.stats.summary`)."""
     s = summary(x)
     return s["mean"], s["ci_low"], s["ci_high"]
+
+
+def more_than(train: pd.Series, one: pd.Series, what: str):
+    """``(mean, low, high)`` of the paired change of ``train`` over ``one`` (indexed alike)
+    relative to one's mean, or None where that mean is 0 (said so, naming ``what``)."""
+    base = one.mean()
+    if not base:
+        print(f"{what}: one car's mean is 0, so no change relative to it (a window too "
+              "short for the metric?)")  # fmt: skip
+        return None
+    return interval((train - one).to_numpy() / base)
 
 
 def train_table(rows: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -88,8 +109,10 @@ def train_table(rows: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
         g = g.set_index(["speed_kmh", "realisation"])
         both = g.index.intersection(one.index)
         for m in METRICS:
-            d = (g.loc[both, m] - one.loc[both, m]).to_numpy() / one.loc[both, m].mean()
-            mean, lo, hi = interval(d)
+            change = more_than(g.loc[both, m], one.loc[both, m], f"{m} at {speed:g} km/h")
+            if change is None:
+                continue
+            mean, lo, hi = change
             more.append({"cars": cars, "speed_kmh": speed, "metric": m, "n": len(both),
                           "more_than_one_car": mean, "ci_low": lo, "ci_high": hi})  # fmt: skip
     return pd.DataFrame(table), pd.DataFrame(more)
@@ -111,21 +134,23 @@ def middle_car(rows: pd.DataFrame, p0: float) -> pd.DataFrame:
                             "sperling_wz": three["sperling_wz_car2"]})  # fmt: skip
         both = mid.index.intersection(one.index)
         for m in MIDDLE:
-            d = (mid.loc[both, m] - one.loc[both, m]).to_numpy() / one.loc[both, m].mean()
-            mean, lo, hi = interval(d)
+            change = more_than(mid.loc[both, m], one.loc[both, m], f"{m} at {speed:g} km/h")
+            if change is None:
+                continue
+            mean, lo, hi = change
             out.append({"speed_kmh": speed, "metric": m, "n": len(both),
                         "one_car": one.loc[both, m].mean(), "middle_car": mid.loc[both, m].mean(),
                         "more_than_one_car": mean, "ci_low": lo, "ci_high": hi})  # fmt: skip
     return pd.DataFrame(out)
 
 
-def ranking_table(runs: dict[str, Path]) -> pd.DataFrame:
+def ranking_table(points: Points) -> pd.DataFrame:
     """Per sweep: the subgrade stress at its lowest and highest value and the paired
     change between them, relative to the sweep's middle point."""
     out = []
-    for name, path in runs.items():
-        rows = rows_of(path)
-        key = next(k for k in read_point(job_dirs(path)[0]))
+    for name in SWEEPS:
+        key = sweep_points(name)[0]
+        rows = rows_of(points, f"{name}_", [key])
         values = sorted(rows[key].unique())
         by = {v: rows[rows[key] == v].set_index("realisation") for v in values}
         lo, hi, mid = by[values[0]], by[values[-1]], by[values[len(values) // 2]]
@@ -139,7 +164,7 @@ def ranking_table(runs: dict[str, Path]) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
-def figures(table: pd.DataFrame, runs: dict[str, Path], out: Path) -> None:
+def figures(table: pd.DataFrame, points: Points, out: Path) -> None:
     fig, axes = plt.subplots(2, 4, figsize=(13, 6), layout="constrained")
     for ax, m in zip(axes.flat, METRICS):
         scale, unit = HEADLINE[m]
@@ -157,9 +182,9 @@ def figures(table: pd.DataFrame, runs: dict[str, Path], out: Path) -> None:
     fig.savefig(out / "train.png", dpi=110)
     plt.close(fig)
     fig, ax = plt.subplots(figsize=(6, 3.8), layout="constrained")
-    for name, path in runs.items():
-        rows = rows_of(path)
-        key = next(k for k in read_point(job_dirs(path)[0]))
+    for name in SWEEPS:
+        key = sweep_points(name)[0]
+        rows = rows_of(points, f"{name}_", [key])
         x = np.sort(rows[key].unique())
         m, lo, hi = np.array([interval(rows.loc[rows[key] == v, "subgrade_stress_max"])
                               for v in x]).T * 1e-3  # fmt: skip
@@ -173,20 +198,19 @@ def figures(table: pd.DataFrame, runs: dict[str, Path], out: Path) -> None:
     plt.close(fig)
 
 
-def analyse(runs: Path, out: Path) -> None:
+def analyse(points: Points, out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
-    rows = rows_of(runs / "cars")
+    rows = rows_of(points, "cars", ["vehicle.cars", "speed_kmh"])
     table, more = train_table(rows)
     table.to_csv(out / "train.csv", index=False)
     more.to_csv(out / "underestimate.csv", index=False)
-    v = read_config(job_dirs(runs / "cars")[0])["vehicle"]
+    v = read_config(points.results[next(iter(points.results))].run_dir)["vehicle"]
     p0 = (v["mv"] + 2 * v["mb"] + 4 * v["mw"]) * GRAVITY / 4  # every wheel's static load
     middle = middle_car(rows, p0)
     middle.to_csv(out / "middle_car.csv", index=False)
-    sweeps = {name: runs / name for name in SWEEPS}
-    ranking = ranking_table(sweeps)
+    ranking = ranking_table(points)
     ranking.to_csv(out / "ranking.csv", index=False)
-    figures(table, sweeps, out)
+    figures(table, points, out)
     wide = table.pivot_table(index=["speed_kmh", "cars"], columns="metric", values="mean")
     print(wide[list(METRICS)].to_string(float_format=lambda x: f"{x:.4g}"))
     excess = more.pivot_table(index=["speed_kmh", "cars"], columns="metric",
@@ -198,16 +222,10 @@ def analyse(runs: Path, out: Path) -> None:
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--n", type=int, default=512, help="realisations per point")
-    parser.add_argument("--runs", type=Path, default=HERE / "runs", help="sweep directories")
+    parser.add_argument("--runs", type=Path, default=HERE / "runs", help="the points' runs")
     parser.add_argument("--out", type=Path, default=HERE, help="where the results go")
     parser.add_argument("--cars", default=CARS, help="train lengths, a,b,...")
     parser.add_argument("--speeds", default=SPEEDS, help="km/h, a,b,...")
     args, extra = parser.parse_known_args()
-    common = [f"n_realisations={args.n}", *extra]
-    run(["-m", f"vehicle.cars={args.cars}", f"speed_kmh={args.speeds}",
-         f"hydra.sweep.dir={args.runs / 'cars'}", *common])  # fmt: skip
-    for name in SWEEPS:
-        run([f"+sweep={name}", "vehicle.cars=3", "record=[]",
-             f"hydra.sweep.dir={args.runs / name}", *common])  # fmt: skip
-    analyse(args.runs, args.out)
+    study = campaign(args.cars.split(","), args.speeds.split(","))
+    analyse(run(study, args.runs, extra), args.out)

@@ -6,7 +6,8 @@ for the plain study), ``check`` (everything it refuses before writing), ``run`` 
 its result object, whose ``lines`` are what the command prints), ``summarise`` (rebuild
 a run from what it stored), ``gather`` (the end of a multirun of its jobs) and ``merge``
 (runs of one study made apart), with its report and recording; ``scenario`` builds
-the scenario a config runs, ``finished`` reads a finished run's result back and ``row``
+the scenario a config runs, ``load`` and ``finished`` (its config and size checked by
+the caller) read a run's result back and ``row``
 gives it as a campaign's columns (:mod:`tmem.studies.campaign`, which runs points of any
 kind). A config is of the kind
 whose section it sets. Adding a kind: its module, its ``conf/study/NAME.yaml`` and one

@@ -94,6 +94,21 @@ class Points:
     results: dict
 
 
+def sweep_points(name: str, overrides=()) -> tuple[str, dict]:
+    """``(key, points)`` of the one-key sweep ``conf/sweep/NAME.yaml`` as a campaign's
+    points: ``NAME_VALUE`` -> ``(*overrides, key=VALUE)``, in the sweep's order."""
+    import tmem
+
+    params = OmegaConf.to_container(
+        tmem.load_config([f"+sweep={name}"], hydra=True).hydra.sweeper.params
+    )
+    if len(params) != 1:
+        raise TmemError(f"sweep {name}: {len(params)} swept keys; a campaign takes one")
+    ((key, values),) = params.items()
+    values = str(values).split(",")
+    return key, {f"{name}_{v}": (*overrides, f"{key}={v}") for v in values}
+
+
 def run(campaign: Campaign, runs, extra=(), progress: bool = True) -> Points:
     """Run (or resume) every point of ``campaign`` into ``runs/NAME``; returns the table
     and the points' results (the rows also into ``runs/campaign.csv``). ``extra``: overrides after
@@ -129,14 +144,20 @@ def _write_table(path: Path, table: pd.DataFrame) -> None:
     atomic_write(path, lambda p: table.to_csv(p, index=False))
 
 
-def stored(campaign: Campaign, runs, extra=()) -> Points:
-    """The points of ``campaign`` that have finished in ``runs`` (run nothing): what an
-    analysis of a campaign still under way reads."""
-    runs = Path(runs)
-    planned = _plan(campaign, runs, extra)
-    results = {name: _finished(kind, runs / name, scenario)
-               for name, (kind, scenario) in planned.items()}  # fmt: skip
-    return _points(campaign, runs, planned, {k: v for k, v in results.items() if v is not None})
+def stored(campaign: Campaign, runs) -> Points:
+    """The points of ``campaign`` that have a result in ``runs``, read back as they were
+    stored (their configs are not recomputed, so an analysis needs no overrides); runs
+    nothing. What an analysis of a campaign, finished or under way, reads."""
+    from tmem import studies
+
+    runs, results, kinds = Path(runs), {}, {}
+    for name in campaign.points:
+        if (runs / name / "config.yaml").is_file():
+            kind = studies.of_run(runs / name)
+            result = kind.load(runs / name)
+            if result is not None:
+                results[name], kinds[name] = result, (kind, None)
+    return _points(campaign, runs, kinds, results)
 
 
 def _plan(campaign: Campaign, runs: Path, extra) -> dict:

@@ -84,14 +84,16 @@ def run(scenario, run_dir, point: dict | None = None, progress: bool = True) -> 
     return Summary.of(table, scenario.statistics, run_dir)
 
 
+def load(run_dir) -> Summary | None:
+    """The summary of the study stored in ``run_dir``, or None before it has one."""
+    return Summary.load(run_dir) if (Path(run_dir) / "summary.parquet").is_file() else None
+
+
 def finished(run_dir, scenario) -> Summary | None:
     """The summary of a study that finished all of ``scenario``'s realisations in
     ``run_dir`` (its config checked by the caller), or None."""
-    path = Path(run_dir) / "summary.parquet"
-    if not path.is_file():
-        return None
-    summary = Summary.load(run_dir)
-    return summary if summary.n == scenario.n_realisations else None
+    summary = load(run_dir)
+    return summary if summary is not None and summary.n == scenario.n_realisations else None
 
 
 def row(summary: Summary) -> dict:

@@ -526,10 +526,15 @@ def run(scenario, run_dir, point: dict | None = None, progress: bool = True) -> 
     return result
 
 
+def load(run_dir) -> Result | None:
+    """The result of the run that finished in ``run_dir``, or None."""
+    return Result.load(run_dir) if (Path(run_dir) / "rare_event.csv").is_file() else None
+
+
 def finished(run_dir, scenario) -> Result | None:
     """The result of a run that finished in ``run_dir`` (its config checked by the
     caller), or None."""
-    return Result.load(run_dir) if (Path(run_dir) / "rare_event.csv").is_file() else None
+    return load(run_dir)
 
 
 def row(result: Result) -> dict:

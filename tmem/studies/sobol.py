@@ -48,9 +48,6 @@ from tmem.studies import plain  # noqa: E402
 from tmem.studies.sweep import job_dirs, write_table  # noqa: E402
 from tmem.study import run_study, write_outputs  # noqa: E402
 
-#: The outputs analysed where a design names none: metrics, the mean of each over a
-#: sample's realisations (the reduction rate: thesis Eq. 7.1 from the means).
-OUTPUTS = ("rail_displacement_max", "contact_force_max", "wheel_load_reduction_rate")
 #: The swept coordinate of a sensitivity study.
 SAMPLE_KEY = "sensitivity.sample"
 #: Bootstrap resamples of SALib's index intervals.
@@ -61,13 +58,13 @@ RESAMPLES = 1000
 class Design:
     """A Saltelli design: ``keys`` (config keys), their uniform ``bounds`` (SI), ``n_base``
     base samples, scrambled under ``seed``; ``n_base (D + 2)`` samples in all; the
-    ``outputs`` (metrics) whose indices the study reports."""
+    ``outputs`` (metrics, ``sensitivity.outputs``) whose indices the study reports."""
 
     keys: tuple[str, ...]
     bounds: tuple[tuple[float, float], ...]
     n_base: int
     seed: int
-    outputs: tuple[str, ...] = OUTPUTS
+    outputs: tuple[str, ...] = ()
 
     @property
     def problem(self) -> dict:
@@ -195,10 +192,14 @@ merge = plain.merge
 
 @dataclass(frozen=True)
 class Sample:
-    """A finished sample of the design: its index and realisations."""
+    """A finished sample of the design: its index and its study's summary."""
 
     sample: int
-    n: int
+    summary: plain.Summary
+
+    @property
+    def n(self) -> int:
+        return self.summary.n
 
     def lines(self, run_dir) -> str:
         return f"tmem: {self.n} realisations of {SAMPLE_KEY}={self.sample} in {run_dir}"
@@ -222,18 +223,27 @@ def check(scenario: Scenario, run_dir, point: dict | None = None) -> None:
 
 def run(scenario, run_dir, point: dict | None = None, progress: bool = True) -> Sample:
     """Run (or resume) one sample of the design: a plain study without a report."""
-    run_study(scenario, run_dir, point, progress, report=False)
-    return Sample(int(scenario.config[SECTION]["sample"]), scenario.n_realisations)
+    table = run_study(scenario, run_dir, point, progress, report=False)
+    summary = plain.Summary.of(table, scenario.statistics, run_dir)
+    return Sample(int(scenario.config[SECTION]["sample"]), summary)
+
+
+def load(run_dir) -> Sample | None:
+    """The sample stored in ``run_dir`` once it has a summary, or None."""
+    done = plain.load(run_dir)
+    return None if done is None else Sample(int(read_config(run_dir)[SECTION]["sample"]), done)
 
 
 def finished(run_dir, scenario) -> Sample | None:
     """A sample that finished all its realisations in ``run_dir``, or None."""
     done = plain.finished(run_dir, scenario)
-    return None if done is None else Sample(int(scenario.config[SECTION]["sample"]), done.n)
+    return None if done is None else Sample(int(scenario.config[SECTION]["sample"]), done)
 
 
 def row(sample: Sample) -> dict:
-    return {SAMPLE_KEY: sample.sample, "n": sample.n}
+    """The sample's columns in a campaign's table: its index, ``n`` and its summary's
+    (what :func:`outputs` reads, as from a sweep's table)."""
+    return {SAMPLE_KEY: sample.sample, "n": sample.n, **sample.summary.row()}
 
 
 def summarise(run_dir) -> str:

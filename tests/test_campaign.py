@@ -86,3 +86,19 @@ def test_a_bad_campaign_is_refused_in_one_line(tmp_path, capsys):
     assert err.startswith("tmem: error: speed_kmh=-1.0: must be > 0")
     assert tmem.campaign.main([str(path), "--only", "b"]) == 2
     assert "each must be one of a" in capsys.readouterr().err
+
+
+def test_a_campaign_as_a_multirun_of_chunks_gives_the_same_table(campaign, tmp_path, capsys):
+    """Two jobs of one point each (Hydra's basic launcher, in this process), then the
+    table gathered from the points' stores: the in-process run's, but for the seconds."""
+    spec, runs, points = campaign
+    path = tmp_path / "campaign.yaml"
+    path.write_text(CAMPAIGN)
+    argv = [str(path), "--runs", str(tmp_path / "runs"), "--only", "soft,stiff", "--chunks", "2"]
+    assert tmem.campaign.main([*argv, *TINY]) == 0
+    assert "2 points; the table in" in capsys.readouterr().out
+    got = pd.read_csv(tmp_path / "runs" / "campaign.csv").drop(columns="seconds")
+    want = points.table[points.table["point"] != "rare"][got.columns]  # no rare-event columns
+    pd.testing.assert_frame_equal(got, want.reset_index(drop=True), check_dtype=False)
+    assert sorted(p.name for p in (tmp_path / "runs" / ".chunks").iterdir() if p.is_dir()) == [
+        "0", "1"]  # fmt: skip

@@ -37,15 +37,24 @@ def load_config(overrides: list[str] | None = None, hydra: bool = False) -> Dict
     """Compose the package's Hydra config with command-line style ``overrides``
     (``hydra``: keep Hydra's own node, ``cfg.hydra``)."""
     from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
 
     from tmem.config import register
 
     register()
     check_study_keys(list(overrides or []))
-    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
-        return compose(
-            config_name="config", overrides=list(overrides or []), return_hydra_config=hydra
-        )
+    # Inside a Hydra app's job (a campaign's chunk, a user's own app) Hydra is initialised
+    # for that app: compose tmem's config in a context of its own, then give it back.
+    running = GlobalHydra.instance().hydra if GlobalHydra.instance().is_initialized() else None
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
+            return compose(
+                config_name="config", overrides=list(overrides or []), return_hydra_config=hydra
+            )
+    finally:
+        if running is not None:
+            GlobalHydra.instance().initialize(running)
 
 
 def study_sections() -> dict[str, str]:

@@ -79,6 +79,14 @@ class Campaign:
             raise ConfigError("points", unknown, f"each must be one of {', '.join(self.points)}")
         return Campaign({k: v for k, v in self.points.items() if k in names}, self.common)
 
+    def chunk(self, index: int, chunks: int) -> Campaign:
+        """The ``index``-th of ``chunks`` contiguous parts of the points, in order (a job
+        of a multirun runs one; the last parts are empty where there are fewer points)."""
+        names = list(self.points)
+        size = -(-len(names) // chunks)
+        part = names[index * size : (index + 1) * size]
+        return Campaign({k: self.points[k] for k in part}, self.common)
+
     def overrides(self, name: str, extra=()) -> list[str]:
         """A point's overrides: the common ones, its own, then ``extra``."""
         return [*self.common, *self.points[name], *extra]
@@ -109,15 +117,13 @@ def sweep_points(name: str, overrides=()) -> tuple[str, dict]:
     return key, {f"{name}_{v}": (*overrides, f"{key}={v}") for v in values}
 
 
-def run(campaign: Campaign, runs, extra=(), progress: bool = True) -> Points:
+def run(campaign: Campaign, runs, extra=(), progress: bool = True, table: bool = True) -> Points:
     """Run (or resume) every point of ``campaign`` into ``runs/NAME``; returns the table
-    and the points' results (the rows also into ``runs/campaign.csv``). ``extra``: overrides after
-    every point's (a smaller window, fewer realisations)."""
+    and the points' results (with ``table``, the rows also into ``runs/campaign.csv``; a
+    multirun's jobs leave that to its end). ``extra``: overrides after every point's (a
+    smaller window, fewer realisations)."""
     runs = Path(runs)
-    # Every point is checked before any runs: a mistake at the last point costs nothing.
-    planned = _plan(campaign, runs, extra)
-    for name, (kind, scenario) in planned.items():
-        kind.check(scenario, runs / name, {})
+    planned = check(campaign, runs, extra)
     results = {}
     bar = tqdm(planned.items(), desc="campaign", unit="point", disable=not progress)
     for name, (kind, scenario) in bar:
@@ -130,18 +136,29 @@ def run(campaign: Campaign, runs, extra=(), progress: bool = True) -> Points:
             _add_seconds(run_dir, time.monotonic() - start)
         results[name] = result
     points = _points(campaign, runs, planned, results)
-    _write_table(runs / "campaign.csv", points.table)
+    if table:
+        write_table(runs, points.table)
     return points
 
 
-def _write_table(path: Path, table: pd.DataFrame) -> None:
-    """``table``'s rows into the table at ``path``, replacing the rows of its points: the
+def write_table(runs, table: pd.DataFrame) -> None:
+    """``table``'s rows into ``runs/campaign.csv``, replacing the rows of its points: the
     table of every point run into one directory, by whichever campaigns."""
+    path = Path(runs) / "campaign.csv"
     if path.is_file():
         old = pd.read_csv(path)
         table = pd.concat([old[~old["point"].isin(table["point"])], table], ignore_index=True)
     path.parent.mkdir(parents=True, exist_ok=True)
     atomic_write(path, lambda p: table.to_csv(p, index=False))
+
+
+def check(campaign: Campaign, runs, extra=()) -> dict:
+    """Every point checked (its config, the gate, its run directory) before any runs, a
+    mistake at the last point costing nothing; each point's kind and scenario by name."""
+    planned = _plan(campaign, Path(runs), extra)
+    for name, (kind, scenario) in planned.items():
+        kind.check(scenario, Path(runs) / name, {})
+    return planned
 
 
 def stored(campaign: Campaign, runs) -> Points:

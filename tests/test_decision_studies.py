@@ -103,17 +103,30 @@ def test_interactions_match_closed_form():
     assert st == pytest.approx(np.array([4, 4, 0]) / 7, abs=0.01)
 
 
-def test_sensitivity_speed_command_runs(tmp_path):
-    """k1 and the speed, N = 2 (8 samples of 2 realisations), and the one-at-a-time points
-    of k1 at both speeds; the script checks its recomputed S1 and ST against SALib's."""
+@pytest.mark.parametrize(
+    "params",
+    [
+        "k1,c1",
+        pytest.param("k1,V", marks=pytest.mark.slow(
+            reason="the speed as a parameter: an engine compiled per sampled speed, 8 more "
+            "than k1,c1 (about 50 s on a fresh kernel cache)")),
+    ],
+)  # fmt: skip
+def test_sensitivity_speed_command_runs(tmp_path, params):
+    """Two parameters, N = 2 (8 samples of 2 realisations), and the one-at-a-time points
+    of the track parameters at both speeds; the script checks its recomputed S1 and ST
+    against SALib's."""
     command("sensitivity_speed", tmp_path, "--n-base", "2", "--r", "2", "--oat-n", "4",
-            "--params", "k1,V")  # fmt: skip
+            "--params", params)  # fmt: skip
+    symbols = set(params.split(","))
     sobol = pd.read_csv(tmp_path / "sobol.csv")
-    assert len(sobol) == 2 * 4 and set(sobol["symbol"]) == {"k1", "V"}
+    assert len(sobol) == 2 * 4 and set(sobol["symbol"]) == symbols
     assert np.allclose(sobol["interaction"], sobol["ST"] - sobol["S1"])
     oat = pd.read_csv(tmp_path / "oat.csv")
     assert sorted(oat["speed_kmh"].unique()) == [200, 350] and (oat["n"] == 4).all()
-    assert (oat["oat_index"] == 1.0).all()  # one parameter carries all of its change
+    # The one-at-a-time indices of a speed and output share out all of its change.
+    assert np.allclose(oat.groupby(["speed_kmh", "output"])["oat_index"].sum(), 1.0)
+    assert set(oat["symbol"]) == symbols - {"V"}
     for name in ("sobol.png", "oat.png", "sobol/report.md"):
         assert (tmp_path / name).stat().st_size > 0
 

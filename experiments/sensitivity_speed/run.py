@@ -94,7 +94,8 @@ def sobol_campaign(args, extra: list[str]) -> Campaign:
     ranges are conf/study/sobol.yaml's, the speed is added to them, and a parameter left
     out of ``--params`` is set to null."""
     lo, hi = PARAMETERS["speed_kmh"][1]
-    nulls = ",".join(f"{k}:null" for k in PARAMETERS if k not in chosen(args))
+    # the speed is not a key of the study's parameters: left out, it is simply not added
+    nulls = ",".join(f"{k}:null" for k in PARAMETERS if k not in chosen(args) and k != "speed_kmh")
     speed = (
         [f"+sensitivity.parameters.speed_kmh=[{lo},{hi}]"] if "speed_kmh" in chosen(args) else []
     )
@@ -127,7 +128,9 @@ def run_oat(args, extra: list[str]) -> None:
     for name, over in oat_points(chosen(args)).items():
         print(f"== oat {name}", flush=True)
         cfg = tmem.load_config([*over, *common])
-        run_study(Scenario.from_config(cfg), args.runs / "oat" / name, grid_point(over, cfg))
+        # The analysis reads the rows: no report or recording per point.
+        point = grid_point(over, cfg)
+        run_study(Scenario.from_config(cfg), args.runs / "oat" / name, point, report=False)
 
 
 # -- Sobol: the interactions ------------------------------------------------------------

@@ -14,6 +14,7 @@ from tmem.studies.campaign import Campaign, run
 #: Two plain points and a rare-event one (level 0 only), on the tests' tiny shape.
 CAMPAIGN = """
 common: [n_realisations=2, "record=[]", frames=0]
+reports: false
 points:
   soft: [track.subgrade.k=40e6]
   stiff: [track.subgrade.k=80e6]
@@ -51,6 +52,8 @@ def test_a_campaign_runs_every_point_into_one_table(campaign):
     assert rare["answer"] in ("estimate", "bound") and rare["evaluations"] == 20
     assert studies.of_run(runs / "rare") is studies.rare_event
     assert len(points.results["soft"].rows()) == 2
+    # reports: false: no point wrote a report, a recording or recorded passages.
+    assert not list(runs.glob("*/report.md")) and not list(runs.glob("*/recording.rrd"))
 
 
 def test_a_finished_campaign_is_read_back_and_a_changed_point_refused(campaign, monkeypatch):

@@ -124,11 +124,12 @@ def test_damaged_batch_is_named_and_computed_again(tmp_path):
 
 
 def test_engine_kept_for_the_next_scenario_takes_any_vehicle_and_support():
-    """A model of another vehicle, train length or support type after a one-car model in
-    one process gives what it gives in an engine of its own (a fresh Taichi program, as
-    in a new process): the engine kept for the next scenario of its key (plan, settings,
-    profile grid) is rebuilt, not handed a model it cannot hold. Each case's kept
-    engine is a one-car one built on the case's profile grid, never run."""
+    """A model of another vehicle or train length after a one-car model in one process
+    gives what it gives in an engine of its own (a fresh Taichi program, as in a new
+    process): the engine kept for the next scenario of its key (plan, settings, profile
+    grid) is rebuilt, not handed a model it cannot hold. Each case's kept engine is a
+    one-car one built on the case's profile grid, never run. Another support type
+    changes the plan's pad phases, so the key: a new engine holds its model."""
 
     def scenario(*extra):
         return Scenario.from_config(tmem.load_config([*TINY, "irregularity=chinese", *extra]))
@@ -138,13 +139,16 @@ def test_engine_kept_for_the_next_scenario_takes_any_vehicle_and_support():
         "three cars": scenario("vehicle.cars=3", "vehicle.coupler_k=2e6"),
         "moving loads": scenario("vehicle=moving_load", "vehicle.positions=[0,2.5]",
                                  "vehicle.forces=[70e3,60e3]"),
-        "continuous pads": scenario("track.pads=continuous", "track.beam=euler_bernoulli"),
     }  # fmt: skip
     for name, case in cases.items():
         close_engine()
         fresh = tmem.simulate(case).metrics
         batched_engine(one_car, 1, [0], case.profile(0))
         assert tmem.simulate(case).metrics == fresh, name
+    pads = scenario("track.pads=continuous", "track.beam=euler_bernoulli")
+    kept = batched_engine(one_car, 1, [0], pads.profile(0))
+    engine = batched_engine(pads, 1, [0], pads.profile(0))
+    assert engine is not kept and engine.model is pads.model
 
 
 def test_batch_plan_is_lazy():

@@ -41,7 +41,8 @@ class ChunkJob:
 
 def _spec(path) -> tuple[Campaign, Path, list[str]]:
     data = OmegaConf.to_container(OmegaConf.load(path))
-    campaign = Campaign({k: tuple(v) for k, v in data["points"].items()}, tuple(data["common"]))
+    points = {k: tuple(v) for k, v in data["points"].items()}
+    campaign = Campaign(points, tuple(data["common"]), bool(data["reports"]))
     return campaign, Path(data["runs"]), list(data["overrides"])
 
 
@@ -60,8 +61,8 @@ def multirun(campaign: Campaign, runs: Path, chunks: int, overrides: list[str]):
     spec = runs / JOBS / "spec.yaml"
     spec.parent.mkdir(parents=True, exist_ok=True)
     data = {"points": {k: list(v) for k, v in campaign.points.items()},
-            "common": list(campaign.common), "runs": str(runs.absolute()),
-            "overrides": own}  # fmt: skip
+            "common": list(campaign.common), "reports": campaign.reports,
+            "runs": str(runs.absolute()), "overrides": own}  # fmt: skip
     spec.write_text(OmegaConf.to_yaml(data))
     hydra_args = [o for o in overrides if o.startswith(("hydra.", "hydra/"))]
     argv = sys.argv

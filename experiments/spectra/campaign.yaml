@@ -2,6 +2,7 @@
 # lead-in) under every spectrum, with fixed (the thesis's) and Gaussian amplitudes, and a
 # smooth rail. python experiments/spectra/run.py runs it and writes the tables.
 common: [n_realisations=1000, "record=[]", frames=0]
+reports: false            # the analysis reads the points' summaries: no report per point
 points:
   german_low_fixed: [irregularity=german_low, irregularity.amplitudes=fixed]
   german_high_fixed: [irregularity=german_high, irregularity.amplitudes=fixed]

@@ -43,14 +43,17 @@ TIMING = "timing.yaml"
 @dataclass(frozen=True)
 class Campaign:
     """Named points (name -> overrides), in order, and the ``common`` overrides of all
-    of them (first: a point's own override wins)."""
+    of them (first: a point's own override wins); ``reports``: each point writes its
+    report and recording (an experiment whose analysis reads only the points' results
+    may leave them out)."""
 
     points: dict
     common: tuple[str, ...] = ()
+    reports: bool = True
 
     @classmethod
     def load(cls, path) -> Campaign:
-        """The campaign of a YAML file (``common``, ``points``)."""
+        """The campaign of a YAML file (``common``, ``points``, ``reports``)."""
         path = Path(path)
         if not path.is_file():
             raise TmemError(f"{path}: no such campaign file")
@@ -60,32 +63,37 @@ class Campaign:
             where = " ".join(str(err).split())
             raise TmemError(f"{path}: not a campaign's YAML ({where}); quote an override "
                             'that holds brackets, e.g. "record=[]"') from None  # fmt: skip
-        unknown = set(data) - {"common", "points"}
+        unknown = set(data) - {"common", "points", "reports"}
         if unknown or not isinstance(data.get("points"), dict) or not data["points"]:
             raise TmemError(
-                f"{path}: a campaign is `common:` (a list of overrides) and `points:` "
-                "(name -> a list of overrides), at least one point"
+                f"{path}: a campaign is `common:` (a list of overrides), `points:` "
+                "(name -> a list of overrides, at least one) and `reports:` (true or false)"
             )
         for name, overrides in data["points"].items():
             if not isinstance(overrides, list):
                 raise TmemError(f"{path}: point {name}: its overrides must be a list")
         points = {str(k): tuple(str(o) for o in v) for k, v in data["points"].items()}
-        return cls(points, tuple(str(o) for o in data.get("common") or ()))
+        reports = data.get("reports", True)
+        if not isinstance(reports, bool):
+            raise TmemError(f"{path}: reports: {reports!r} must be true or false")
+        return cls(points, tuple(str(o) for o in data.get("common") or ()), reports)
 
     def only(self, names) -> Campaign:
         """The campaign of the points ``names`` (in the campaign's order)."""
         unknown = [n for n in names if n not in self.points]
         if unknown:
             raise ConfigError("points", unknown, f"each must be one of {', '.join(self.points)}")
-        return Campaign({k: v for k, v in self.points.items() if k in names}, self.common)
+        return self._of([k for k in self.points if k in names])
 
     def chunk(self, index: int, chunks: int) -> Campaign:
         """The ``index``-th of ``chunks`` contiguous parts of the points, in order (a job
         of a multirun runs one; the last parts are empty where there are fewer points)."""
         names = list(self.points)
         size = -(-len(names) // chunks)
-        part = names[index * size : (index + 1) * size]
-        return Campaign({k: self.points[k] for k in part}, self.common)
+        return self._of(names[index * size : (index + 1) * size])
+
+    def _of(self, names) -> Campaign:
+        return Campaign({k: self.points[k] for k in names}, self.common, self.reports)
 
     def overrides(self, name: str, extra=()) -> list[str]:
         """A point's overrides: the common ones, its own, then ``extra``."""
@@ -132,7 +140,7 @@ def run(campaign: Campaign, runs, extra=(), progress: bool = True, table: bool =
         result = _finished(kind, run_dir, scenario)
         if result is None:
             start = time.monotonic()
-            result = kind.run(scenario, run_dir, {}, progress=progress)
+            result = kind.run(scenario, run_dir, {}, progress=progress, report=campaign.reports)
             _add_seconds(run_dir, time.monotonic() - start)
         results[name] = result
     points = _points(campaign, runs, planned, results)

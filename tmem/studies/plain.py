@@ -78,9 +78,12 @@ def check(scenario, run_dir, point: dict | None = None) -> None:
     prepare(scenario, run_dir, point)
 
 
-def run(scenario, run_dir, point: dict | None = None, progress: bool = True) -> Summary:
-    """Run (or resume) the study of ``scenario`` at grid ``point`` in ``run_dir``."""
-    table = run_study(scenario, run_dir, point, progress)
+def run(
+    scenario, run_dir, point: dict | None = None, progress: bool = True, report: bool = True
+) -> Summary:
+    """Run (or resume) the study of ``scenario`` at grid ``point`` in ``run_dir`` (with
+    ``report``, its report and recording too)."""
+    table = run_study(scenario, run_dir, point, progress, report)
     return Summary.of(table, scenario.statistics, run_dir)
 
 

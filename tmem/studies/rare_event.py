@@ -479,10 +479,12 @@ def check(scenario, run_dir, point: dict | None = None) -> None:
     check_resumable(Path(run_dir), config_without(scenario.config, ("hydra",)))
 
 
-def run(scenario, run_dir, point: dict | None = None, progress: bool = True) -> Result:
+def run(
+    scenario, run_dir, point: dict | None = None, progress: bool = True, report: bool = True
+) -> Result:
     """Run (or resume) the rare-event study of ``scenario`` in ``run_dir``: levels until
-    the threshold is reached (or ``max_levels``), saved as they finish; then the result,
-    its report and recording."""
+    the threshold is reached (or ``max_levels``), saved as they finish; then the result
+    and, with ``report``, the two passages recorded, the report and the recording."""
     run_dir = Path(run_dir)
     settings = Settings.of(scenario)
     config = config_without(scenario.config, ("hydra",))
@@ -519,6 +521,8 @@ def run(scenario, run_dir, point: dict | None = None, progress: bool = True) -> 
     )
     result = Result(settings, scenario.statistics.confidence, tuple(levels))
     result.save(run_dir)
+    if not report:  # the passages recorded, the report and the recording: left out
+        return result
     record_passages(run_dir, scenario, evaluate, result.picks())
     amplitudes = scenario.irregularity.amplitudes
     write_report(run_dir, result, scenario.outputs.description, amplitudes, evaluate.dimension)

@@ -221,8 +221,11 @@ def check(scenario: Scenario, run_dir, point: dict | None = None) -> None:
     plain.check(scenario, run_dir, point)
 
 
-def run(scenario, run_dir, point: dict | None = None, progress: bool = True) -> Sample:
-    """Run (or resume) one sample of the design: a plain study without a report."""
+def run(
+    scenario, run_dir, point: dict | None = None, progress: bool = True, report: bool = False
+) -> Sample:
+    """Run (or resume) one sample of the design: a plain study without a report (the
+    design reports as a whole, whatever ``report`` asks)."""
     table = run_study(scenario, run_dir, point, progress, report=False)
     summary = plain.Summary.of(table, scenario.statistics, run_dir)
     return Sample(int(scenario.config[SECTION]["sample"]), summary)

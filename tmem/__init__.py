@@ -81,9 +81,10 @@ def check_study_keys(overrides: list[str]) -> None:
 
     parsed = OverridesParser.create().parse_overrides(overrides)
     studies = {o.value() for o in parsed if o.get_key_element().lstrip("+~") == "study"}
+    sections = study_sections()
     for o in parsed:
         key = o.get_key_element().lstrip("+~")
-        study = study_sections().get(key.split(".")[0])
+        study = sections.get(key.split(".")[0])
         if study is not None and key != key.split(".")[0] and study not in studies:
             raise ConfigError(
                 key, o.value(), f"a key of the {study} study: add +study={study} to set it"

@@ -143,7 +143,7 @@ def run(campaign: Campaign, runs, extra=(), progress: bool = True, table: bool =
             result = kind.run(scenario, run_dir, {}, progress=progress, report=campaign.reports)
             _add_seconds(run_dir, time.monotonic() - start)
         results[name] = result
-    points = _points(campaign, runs, planned, results)
+    points = _points(campaign, runs, {k: kind for k, (kind, _) in planned.items()}, results)
     if table:
         write_table(runs, points.table)
     return points
@@ -163,7 +163,7 @@ def write_table(runs, table: pd.DataFrame) -> None:
 def check(campaign: Campaign, runs, extra=()) -> dict:
     """Every point checked (its config, the gate, its run directory) before any runs, a
     mistake at the last point costing nothing; each point's kind and scenario by name."""
-    planned = _plan(campaign, Path(runs), extra)
+    planned = _plan(campaign, extra)
     for name, (kind, scenario) in planned.items():
         kind.check(scenario, Path(runs) / name, {})
     return planned
@@ -181,11 +181,11 @@ def stored(campaign: Campaign, runs) -> Points:
             kind = studies.of_run(runs / name)
             result = kind.load(runs / name)
             if result is not None:
-                results[name], kinds[name] = result, (kind, None)
+                results[name], kinds[name] = result, kind
     return _points(campaign, runs, kinds, results)
 
 
-def _plan(campaign: Campaign, runs: Path, extra) -> dict:
+def _plan(campaign: Campaign, extra) -> dict:
     """Each point's kind and scenario, by name."""
     import tmem
     from tmem import studies
@@ -198,13 +198,13 @@ def _plan(campaign: Campaign, runs: Path, extra) -> dict:
     return planned
 
 
-def _points(campaign: Campaign, runs: Path, planned: dict, results: dict) -> Points:
+def _points(campaign: Campaign, runs: Path, kinds: dict, results: dict) -> Points:
     """The table of the points with results: point, overrides, kind, seconds, its row."""
     from tmem import studies
 
     rows = []
     for name, result in results.items():
-        kind = planned[name][0]
+        kind = kinds[name]
         rows.append({"point": name, "overrides": " ".join(campaign.points[name]),
                      "kind": studies.name(kind), "seconds": _seconds(runs / name),
                      **kind.row(result)})  # fmt: skip

@@ -9,6 +9,7 @@ import pandas as pd
 import pytest
 from shapes import TINY
 
+from tmem.scenario import Statistics
 from tmem.studies.sobol import Design
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -92,7 +93,8 @@ def test_interactions_match_closed_form():
     y = x[:, 0] + x[:, 1] + x[:, 0] * x[:, 1]
     samples = pd.DataFrame({"sample": np.arange(d.n_samples), **{m: y for m in ss.OUTPUTS}})
     ss.PARAMETERS.update({k: (k, (-1.0, 1.0)) for k in "abc"})
-    got = ss.interactions(samples, list("abc"), 0.95, seed=1)
+    st = Statistics(confidence=0.95, bootstrap=1000, unloading_limits=(), return_periods=())
+    got = ss.interactions(samples, list("abc"), st, seed=1)
     got = got[got["output"] == ss.OUTPUTS[0]].set_index("parameter")
     # The estimators converge about as 1/N on the scrambled sequence: 0.01 bounds them.
     for key, exact in zip("abc", (1 / 7, 1 / 7, 0.0)):

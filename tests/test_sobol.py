@@ -23,7 +23,7 @@ def test_indices_match_closed_form_of_an_interacting_function():
     per_sample = pd.DataFrame({"sample": np.arange(d.n_samples), "n": 1})
     for name in d.outputs:
         per_sample[name], per_sample[f"{name}/se"] = y, 0.0
-    idx = indices(per_sample.sample(frac=1.0, random_state=0), d, 0.95)  # any row order
+    idx = indices(per_sample.sample(frac=1.0, random_state=0), d, 0.95, 1000)  # any row order
     got = idx[idx["output"] == "rail_displacement_max"].set_index("parameter")
     exact_s1, exact_st = np.array([3, 3, 0]) / 7, np.array([4, 4, 0]) / 7
     # On the scrambled Sobol sequence the estimators converge about as 1/N (quasi Monte
@@ -40,7 +40,7 @@ def test_analysis_needs_every_sample():
     d = Design(("a",), ((0.0, 1.0),), n_base=4, seed=0)
     per_sample = pd.DataFrame({"sample": [0, 1, 2], "n": 2})
     with pytest.raises(TmemError, match="3 of 12 samples finished"):
-        indices(per_sample, d, 0.95)
+        indices(per_sample, d, 0.95, 1000)
 
 
 def test_a_sample_sets_its_parameters_and_nothing_else():

@@ -66,7 +66,7 @@ def _label(metric: str) -> str:
     return f"{metric} ({HEADLINE[metric][1]})"
 
 
-def console_table(summary: pd.DataFrame, confidence: float = 0.95) -> str:
+def console_table(summary: pd.DataFrame, confidence: float) -> str:
     """The headline metrics and scenario statistics as an aligned text table: mean and
     ``confidence`` interval (all statistics are in ``summary.csv``)."""
     keep = set(HEADLINE) | {

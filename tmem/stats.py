@@ -1,7 +1,8 @@
 """Statistics across realisations (SPEC 7): estimates with confidence intervals.
 
 Every function takes per-realisation values (one number per realisation) and returns
-plain floats or dicts, so they serve one grid point or a whole sweep alike.
+plain floats or dicts, so they serve one grid point or a whole sweep alike. The confidence
+and the bootstrap's resamples have no defaults here: they are the run's ``statistics.*``.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ def _values(x) -> np.ndarray:
     return x
 
 
-def summary(x, confidence: float = 0.95, quantiles=(0.05, 0.5, 0.95)) -> dict:
+def summary(x, confidence: float, quantiles=(0.05, 0.5, 0.95)) -> dict:
     """``n``, ``mean``, ``std`` (ddof 1), ``sem`` and the Student-t interval of the mean
     (``ci_low``, ``ci_high``), plus the requested quantiles (``q05``...)."""
     x = _values(x)
@@ -48,7 +49,7 @@ def _resamples(n: int, n_boot: int, seed: int):
         yield rng.integers(0, n, size=(min(rows, n_boot - start), n))
 
 
-def bootstrap_ci(x, statistic=np.mean, confidence=0.95, n_boot=4000, seed=0):
+def bootstrap_ci(x, *, confidence: float, n_boot: int, statistic=np.mean, seed=0):
     """Percentile bootstrap interval ``(low, high)`` of ``statistic`` over realisations.
 
     ``statistic`` maps an array ``[..., n]`` to ``[...]`` (resamples along the last axis);
@@ -67,7 +68,7 @@ def reduction_rate(max_force, min_force) -> np.ndarray:
     return (p1 - p2) / (p1 + p2)
 
 
-def wheel_load_reduction_rate(max_force, min_force, confidence=0.95, n_boot=4000, seed=0):
+def wheel_load_reduction_rate(max_force, min_force, *, confidence: float, n_boot: int, seed=0):
     """Thesis Eqs. 7.1-7.3: ``P1 = mean max F``, ``P2 = mean min F`` over realisations,
     ``rate = (P1 - P2) / (P1 + P2)``, with a bootstrap interval (realisations resampled
     in pairs). Returns ``{"P1", "P2", "rate", "ci_low", "ci_high"}``."""
@@ -84,7 +85,7 @@ def wheel_load_reduction_rate(max_force, min_force, confidence=0.95, n_boot=4000
             "ci_high": float(np.quantile(boot, 1 - alpha))}  # fmt: skip
 
 
-def wilson_interval(k: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+def wilson_interval(k: int, n: int, confidence: float) -> tuple[float, float]:
     """Wilson score interval of a proportion ``k / n``."""
     if n < 1 or not 0 <= k <= n:
         raise ValueError(f"need 0 <= k <= n and n >= 1, got k={k}, n={n}")
@@ -98,7 +99,7 @@ def wilson_interval(k: int, n: int, confidence: float = 0.95) -> tuple[float, fl
     return float(low), float(high)
 
 
-def exceedance(values, limits, confidence: float = 0.95) -> list[dict]:
+def exceedance(values, limits, confidence: float) -> list[dict]:
     """Fraction of realisations with ``value > limit`` per limit, with its Wilson
     interval (e.g. unloading rate above 0.6 / 0.65 / 0.8)."""
     x = np.asarray(values, dtype=float).ravel()
@@ -110,7 +111,7 @@ def exceedance(values, limits, confidence: float = 0.95) -> list[dict]:
     return out
 
 
-def gev_fit(maxima, return_periods=(10, 100, 1000)) -> dict:
+def gev_fit(maxima, return_periods) -> dict:
     """GEV fit (maximum likelihood, ``scipy.stats.genextreme``: shape ``c``, SciPy's sign
     convention) of per-realisation maxima and the return levels: the value exceeded by
     one realisation in ``T`` on average (the ``1 - 1/T`` quantile).
@@ -135,7 +136,7 @@ def gev_fit(maxima, return_periods=(10, 100, 1000)) -> dict:
     return {"c": float(c), "loc": float(loc), "scale": float(scale), **levels}
 
 
-def running_interval(x, confidence: float = 0.95):
+def running_interval(x, confidence: float):
     """``(N, mean, half_width)`` of the mean of the first ``N`` realisations and its
     t-interval, for every ``N = 2 .. n`` (arrays). Sums are taken about ``x[0]``, so a
     large offset (78 kN +- 0.8 kN) costs no precision in the variance."""
@@ -148,7 +149,7 @@ def running_interval(x, confidence: float = 0.95):
     return N, x[0] + s1 / N, half
 
 
-def convergence_table(x, sizes=None, confidence: float = 0.95) -> list[dict]:
+def convergence_table(x, confidence: float, sizes=None) -> list[dict]:
     """Estimate of the mean and its t-interval half-width using the first ``N``
     realisations, for increasing ``N`` (default: powers of two up to all)."""
     N, mean, half = running_interval(x, confidence)
@@ -175,10 +176,11 @@ GEV_MIN_N = 50
 
 def metric_table(
     rows: dict[str, np.ndarray],
-    confidence: float = 0.95,
-    n_boot: int = 2000,
-    unloading_limits=(0.6, 0.65, 0.8),
-    return_periods=(10, 100, 1000),
+    *,
+    confidence: float,
+    n_boot: int,
+    unloading_limits,
+    return_periods,
 ) -> list[dict]:
     """Every SPEC 7 statistic of one scenario, one dict per row of its summary.
 
@@ -206,7 +208,10 @@ def metric_table(
     n = len(next(iter(rows.values()))) if rows else 0
     if n >= 2 and {"contact_force_max", "contact_force_min"} <= rows.keys():
         r = wheel_load_reduction_rate(
-            rows["contact_force_max"], rows["contact_force_min"], confidence, n_boot
+            rows["contact_force_max"],
+            rows["contact_force_min"],
+            confidence=confidence,
+            n_boot=n_boot,
         )
         out.append({"metric": "wheel_load_reduction_rate", "n": n, "mean": r["rate"],
                     "ci_low": r["ci_low"], "ci_high": r["ci_high"],

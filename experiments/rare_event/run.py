@@ -145,7 +145,8 @@ def report(args) -> None:
     if (mc_dir / "realisations.parquet").exists() and (b_dir / "rare_event.csv").exists():
         x = pd.read_parquet(mc_dir / "realisations.parquet")["unloading_rate"]
         k = int((x > args.t_brute).sum())
-        lo, hi = wilson_interval(k, len(x))
+        confidence = Result.load(b_dir).confidence
+        lo, hi = wilson_interval(k, len(x), confidence)
         s = last(b_dir)
         seeds = [b_dir] + [args.runs / f"ss_400_short_b_seed{seed}" for seed in SEEDS_B[1:]]
         seeds = [d for d in seeds if (d / "rare_event.csv").exists()]
@@ -155,7 +156,7 @@ def report(args) -> None:
             "",
             f"P(unloading rate > {args.t_brute}), 400 km/h, short window:",
             "",
-            "| method | P | 95 % interval | evaluations |",
+            f"| method | P | {100 * confidence:g} % interval | evaluations |",
             "|---|---|---|---|",
             f"| plain Monte Carlo | {k / len(x):.4g} ({k} of {len(x)}) | "
             f"[{lo:.4g}, {hi:.4g}] | {len(x)} |",
@@ -170,12 +171,13 @@ def report(args) -> None:
     is_csv = args.runs / "is_400_short_deep.csv"
     if (deep / "rare_event.csv").exists() and is_csv.exists():
         s, shifts = last(deep), pd.read_csv(is_csv)
+        confidence = Result.load(deep).confidence
         lines += [
             "## The deep tail (5c)",
             "",
             f"P(unloading rate > {args.t_deep}), 400 km/h, short window:",
             "",
-            "| method | P | CoV | 95 % interval | evaluations |",
+            f"| method | P | CoV | {100 * confidence:g} % interval | evaluations |",
             "|---|---|---|---|---|",
             f"| subset simulation | {s['probability']:.4g} | {s['cov']:.3f} | "
             f"[{s['ci_low']:.4g}, {s['ci_high']:.4g}] | {int(s['evaluations'])} |",
@@ -197,6 +199,7 @@ def report(args) -> None:
             table = pd.read_csv(run_dir / "rare_event.csv")
             row = table.iloc[-2 if len(table) > 1 else 0]
             deepest = f"{row['threshold']:.3f} at {row['probability']:.2g}"
+            confidence = Result.load(run_dir).confidence
             for limit in LIMITS:
                 r = at(run_dir, limit)
                 rows.append(
@@ -215,7 +218,8 @@ def report(args) -> None:
         lines += [
             "## Findings (6): default window, P(unloading rate > limit)",
             "",
-            "| speed | amplitudes | limit | P | CoV | 95 % interval | deepest level "
+            f"| speed | amplitudes | limit | P | CoV | {100 * confidence:g} % interval "
+            "| deepest level "
             "| evaluations |",
             "|---|---|---|---|---|---|---|---|",
         ]

@@ -43,11 +43,10 @@ from scipy.stats import norm  # noqa: E402
 
 import tmem  # noqa: E402
 from tmem.grid import grid_point  # noqa: E402
-from tmem.scenario import Outputs, Scenario  # noqa: E402
+from tmem.scenario import Outputs, Scenario, Statistics  # noqa: E402
 from tmem.stats import summary  # noqa: E402
 from tmem.studies.campaign import Campaign, run  # noqa: E402
 from tmem.studies.sobol import (  # noqa: E402
-    RESAMPLES,
     SAMPLE_KEY,
     design,
     stored_design,
@@ -147,16 +146,17 @@ def saltelli_indices(y: np.ndarray, d: int, rows=None) -> tuple[np.ndarray, np.n
     return np.mean(b * (ab - a), axis=0) / var, 0.5 * np.mean((a - ab) ** 2, axis=0) / var
 
 
-def interactions(samples: pd.DataFrame, keys: list[str], confidence: float, seed: int):
+def interactions(samples: pd.DataFrame, keys: list[str], statistics: Statistics, seed: int):
     """Per output and parameter: ``ST - S1`` and its interval (normal, from the bootstrap
-    over base samples, as SALib's own intervals), and S1, ST recomputed."""
-    d, z = len(keys), norm.ppf(0.5 + confidence / 2)
+    over base samples, as SALib's own intervals; ``statistics``: the samples' confidence and
+    resamples), and S1, ST recomputed."""
+    d, z = len(keys), norm.ppf(0.5 + statistics.confidence / 2)
     rows = []
     for name in OUTPUTS:
         y = samples.sort_values("sample")[name].to_numpy(dtype=float)
         s1, st = saltelli_indices(y, d)
         n = len(y) // (d + 2)
-        draws = np.random.default_rng(seed).integers(n, size=(RESAMPLES, n))
+        draws = np.random.default_rng(seed).integers(n, size=(statistics.bootstrap, n))
         diff = np.array([np.subtract(*saltelli_indices(y, d, r)[::-1]) for r in draws])
         half = z * diff.std(axis=0, ddof=1)
         for k, key in enumerate(keys):
@@ -189,12 +189,12 @@ def sobol_table(runs: Path, out: Path) -> pd.DataFrame:
     the interactions with intervals; for the whole design, the study's own report."""
     sobol = runs / "sobol"
     full = stored_design(sobol / "0")
-    confidence = Outputs.stored(sobol / "0").statistics.confidence
+    st = Outputs.stored(sobol / "0").statistics
     samples = pd.read_csv(sobol / "campaign.csv")
-    d, per_sample = finished_prefix(samples, full, confidence)
-    idx = sobol_indices(per_sample, d, confidence)
+    d, per_sample = finished_prefix(samples, full, st.confidence)
+    idx = sobol_indices(per_sample, d, st.confidence, st.bootstrap)
     keys = list(d.keys)
-    table = idx.merge(interactions(per_sample, keys, confidence, seed=1),
+    table = idx.merge(interactions(per_sample, keys, st, seed=1),
                       on=["output", "parameter"])  # fmt: skip
     # The recomputed indices are SALib's: the interactions are of the same estimates.
     assert np.allclose(table["S1"], table["S1_check"], atol=1e-9, rtol=0)
@@ -202,7 +202,7 @@ def sobol_table(runs: Path, out: Path) -> pd.DataFrame:
     table = table.drop(columns=["S1_check", "ST_check"]).assign(n_base=d.n_base)
     if d.n_base == full.n_base:  # the whole design: the study's own report
         (out / "sobol").mkdir(parents=True, exist_ok=True)
-        write_sensitivity(out / "sobol", samples, d, confidence)
+        write_sensitivity(out / "sobol", samples, d, st)
     return table
 
 

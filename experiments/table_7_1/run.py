@@ -77,7 +77,7 @@ def variants_table(results: dict) -> pd.DataFrame:
         boot = summary.statistics.bootstrap
         for wheel in WHEELS:
             fmax, fmin = forces(rows, wheel)
-            r = stats.wheel_load_reduction_rate(fmax, fmin, confidence, boot)
+            r = stats.wheel_load_reduction_rate(fmax, fmin, confidence=confidence, n_boot=boot)
             p1, p2 = stats.summary(fmax, confidence), stats.summary(fmin, confidence)
             out.append({"variant": name, "wheel": wheel, "n": fmax.size,
                         "P1_kN": r["P1"], "P1_low": p1["ci_low"], "P1_high": p1["ci_high"],

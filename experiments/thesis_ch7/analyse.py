@@ -28,6 +28,7 @@ from run import campaign  # noqa: E402  (this folder's run.py: the points)
 from scipy import stats as sps  # noqa: E402
 
 from tmem import stats  # noqa: E402
+from tmem.scenario import Statistics  # noqa: E402
 from tmem.store import read_config  # noqa: E402
 from tmem.studies.campaign import stored, sweep_points  # noqa: E402
 
@@ -44,8 +45,6 @@ SWEEPS = {
 LAYERS = ("rail_displacement_max", "slab_displacement_max", "base_displacement_max")
 RATE = "wheel_load_reduction_rate"
 METRICS = (*LAYERS, RATE)
-CONFIDENCE = 0.95
-N_BOOT = 2000
 #: A change "insignificant" in the thesis's sense: the interval of the relative change
 #: from the first to the last point lies within +-NEGLIGIBLE (its figures cannot show less).
 NEGLIGIBLE = 0.01
@@ -129,9 +128,10 @@ CLAIMS = [
 ]
 
 
-def load(runs: Path) -> dict[str, list[tuple[float, pd.DataFrame]]]:
+def load(runs: Path) -> tuple[dict[str, list[tuple[float, pd.DataFrame]]], Statistics | None]:
     """Per sweep with finished points under ``runs``: ``[(value, rows sorted by
-    realisation)]`` by value."""
+    realisation)]`` by value; and the points' statistics settings (their stored configs'
+    ``statistics.*``, the same for every point; None without a finished point)."""
     points = stored(campaign(SWEEPS), runs)
     out = {}
     for name, (key, *_) in SWEEPS.items():
@@ -140,7 +140,8 @@ def load(runs: Path) -> dict[str, list[tuple[float, pd.DataFrame]]]:
         pts = [(float(v), s.rows()) for v, s in zip(values, found) if s.n]
         if pts:
             out[name] = sorted(pts, key=lambda p: p[0])
-    return out
+    first = next(iter(points.results.values()), None)
+    return out, None if first is None else first.statistics
 
 
 def metric(rows: pd.DataFrame, name: str, idx=None) -> np.ndarray:
@@ -157,18 +158,20 @@ def metric(rows: pd.DataFrame, name: str, idx=None) -> np.ndarray:
     return x[idx].mean(axis=-1) if idx is not None else x
 
 
-def estimate(rows: pd.DataFrame, name: str) -> tuple[float, float, float]:
-    """``(estimate, low, high)``: mean and t-interval, or the rate and its bootstrap."""
+def estimate(rows: pd.DataFrame, name: str, st: Statistics) -> tuple[float, float, float]:
+    """``(estimate, low, high)``: mean and t-interval, or the rate and its bootstrap, at
+    the points' confidence (``st``)."""
     if name == RATE:
         r = stats.wheel_load_reduction_rate(
-            rows["contact_force_max"], rows["contact_force_min"], CONFIDENCE, N_BOOT
-        )
+            rows["contact_force_max"], rows["contact_force_min"], confidence=st.confidence,
+            n_boot=st.bootstrap,
+        )  # fmt: skip
         return r["rate"], r["ci_low"], r["ci_high"]
-    s = stats.summary(rows[name], CONFIDENCE)
+    s = stats.summary(rows[name], st.confidence)
     return s["mean"], s["ci_low"], s["ci_high"]
 
 
-def paired(a: pd.DataFrame, b: pd.DataFrame, name: str, seed: int = 0):
+def paired(a: pd.DataFrame, b: pd.DataFrame, name: str, st: Statistics, seed: int = 0):
     """``(difference b - a, low, high)`` over the realisations both points share, and the
     same relative to ``a``'s estimate: t-interval of the mean of per-realisation
     differences, or a paired bootstrap (realisations resampled jointly) of the rate."""
@@ -178,15 +181,17 @@ def paired(a: pd.DataFrame, b: pd.DataFrame, name: str, seed: int = 0):
     base = float(np.mean(metric(a, name)))
     if name == RATE:
         d = float(metric(b, name) - metric(a, name))
-        idx = np.random.default_rng(seed).integers(0, len(common), size=(N_BOOT, len(common)))
+        idx = np.random.default_rng(seed).integers(0, len(common), size=(st.bootstrap, len(common)))
         boot = metric(b, name, idx) - metric(a, name, idx)
-        alpha = (1 - CONFIDENCE) / 2
+        alpha = (1 - st.confidence) / 2
         lo, hi = np.quantile(boot, [alpha, 1 - alpha])
     else:
         diff = metric(b, name) - metric(a, name)
         d = float(diff.mean())
         half = (
-            sps.t.ppf(0.5 + CONFIDENCE / 2, len(diff) - 1) * diff.std(ddof=1) / np.sqrt(len(diff))
+            sps.t.ppf(0.5 + st.confidence / 2, len(diff) - 1)
+            * diff.std(ddof=1)
+            / np.sqrt(len(diff))
         )
         lo, hi = d - half, d + half
     return d, float(lo), float(hi), d / base, float(lo) / base, float(hi) / base
@@ -225,7 +230,7 @@ def unit(name: str) -> tuple[float, str]:
 
 
 def analyse(runs: Path, out: Path) -> pd.DataFrame:
-    data = load(runs)
+    data, st = load(runs)
     if not data:
         raise SystemExit(f"no finished sweep under {runs}: run experiments/thesis_ch7/run.py")
     out.mkdir(parents=True, exist_ok=True)
@@ -234,7 +239,7 @@ def analyse(runs: Path, out: Path) -> pd.DataFrame:
         key, symbol, _, _ = SWEEPS[name]
         for value, rows in pts:
             for m in METRICS:
-                e, lo, hi = estimate(rows, m)
+                e, lo, hi = estimate(rows, m, st)
                 points.append(
                     {
                         "sweep": name,
@@ -250,7 +255,7 @@ def analyse(runs: Path, out: Path) -> pd.DataFrame:
         pairs = list(zip(pts[:-1], pts[1:])) + ([(pts[0], pts[-1])] if len(pts) > 2 else [])
         for (va, a), (vb, b) in pairs:
             for m in METRICS:
-                d, lo, hi, rel, rlo, rhi = paired(a, b, m)
+                d, lo, hi, rel, rlo, rhi = paired(a, b, m, st)
                 steps.append(
                     {
                         "sweep": name,
@@ -266,19 +271,19 @@ def analyse(runs: Path, out: Path) -> pd.DataFrame:
                         "rel_high": rhi,
                     }
                 )
-        figure(name, pts, out)
+        figure(name, pts, out, st)
     points, steps = pd.DataFrame(points), pd.DataFrame(steps)
     points.to_csv(out / "points.csv", index=False)
     steps.to_csv(out / "differences.csv", index=False)
-    claims = claims_table(data, steps)
+    claims = claims_table(data, steps, st.confidence)
     (out / "claims.md").write_text(claims)
     return points
 
 
-def claims_table(data, steps: pd.DataFrame) -> str:
+def claims_table(data, steps: pd.DataFrame, confidence: float) -> str:
     lines = [
         "| section | thesis claim | our estimate: first to last point, change with "
-        f"{100 * CONFIDENCE:g} % interval | verdict |",
+        f"{100 * confidence:g} % interval | verdict |",
         "|---|---|---|---|",
     ]
     for section, sweep, metrics, claim, words in CLAIMS:
@@ -343,14 +348,14 @@ def ranking(data, steps: pd.DataFrame) -> str:
     return "\n".join(out)
 
 
-def figure(name: str, pts, out: Path) -> None:
+def figure(name: str, pts, out: Path, st: Statistics) -> None:
     key, symbol, unit_name, scale = SWEEPS[name]
     x = np.array([v for v, _ in pts]) * scale
     fig, axes = plt.subplots(1, 4, figsize=(15, 3.4), layout="constrained")
     n = min(len(rows) for _, rows in pts)
     for ax, m in zip(axes, METRICS):
         s, label = unit(m)
-        est = np.array([estimate(rows, m) for _, rows in pts]) * s
+        est = np.array([estimate(rows, m, st) for _, rows in pts]) * s
         can = 3 * TRIPLES * len(pts) <= n
         for k in range(TRIPLES if can else 0):
             ax.plot(
@@ -367,7 +372,7 @@ def figure(name: str, pts, out: Path) -> None:
             est[:, 0],
             color="C0",
             marker="o",
-            label=f"{n} realisations, {100 * CONFIDENCE:g} % interval",
+            label=f"{n} realisations, {100 * st.confidence:g} % interval",
         )
         ax.set_xlabel(f"{symbol} ({unit_name})")
         ax.set_ylabel(("reduction rate" if m == RATE else m.split("_")[0] + " max") + f" ({label})")

@@ -77,13 +77,13 @@ def rows_of(points: Points, prefix: str, keys) -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True)
 
 
-def interval(x: np.ndarray) -> tuple[float, float, float]:
-    """Mean and its 95 % t-interval (:func:`tmem.stats.summary`)."""
-    s = summary(x)
+def interval(x: np.ndarray, confidence: float) -> tuple[float, float, float]:
+    """Mean and its t-interval at ``confidence`` (:func:`tmem.stats.summary`)."""
+    s = summary(x, confidence)
     return s["mean"], s["ci_low"], s["ci_high"]
 
 
-def more_than(train: pd.Series, one: pd.Series, what: str):
+def more_than(train: pd.Series, one: pd.Series, what: str, confidence: float):
     """``(mean, low, high)`` of the paired change of ``train`` over ``one`` (indexed alike)
     relative to one's mean, or None where that mean is 0 (said so, naming ``what``)."""
     base = one.mean()
@@ -91,17 +91,17 @@ def more_than(train: pd.Series, one: pd.Series, what: str):
         print(f"{what}: one car's mean is 0, so no change relative to it (a window too "
               "short for the metric?)")  # fmt: skip
         return None
-    return interval((train - one).to_numpy() / base)
+    return interval((train - one).to_numpy() / base, confidence)
 
 
-def train_table(rows: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
+def train_table(rows: pd.DataFrame, confidence: float) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Per train and speed: each metric's mean and interval; and how much more each train
     gives than one car (``mean_n / mean_1 - 1``, from realisation-wise differences: the
     same profiles)."""
     table, more = [], []
     for (cars, speed), g in rows.groupby(["vehicle.cars", "speed_kmh"]):
         for m in METRICS:
-            mean, lo, hi = interval(g[m].to_numpy())
+            mean, lo, hi = interval(g[m].to_numpy(), confidence)
             table.append({"cars": cars, "speed_kmh": speed, "metric": m, "n": len(g),
                           "mean": mean, "ci_low": lo, "ci_high": hi})  # fmt: skip
     one = rows[rows["vehicle.cars"] == 1].set_index(["speed_kmh", "realisation"])
@@ -109,7 +109,9 @@ def train_table(rows: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
         g = g.set_index(["speed_kmh", "realisation"])
         both = g.index.intersection(one.index)
         for m in METRICS:
-            change = more_than(g.loc[both, m], one.loc[both, m], f"{m} at {speed:g} km/h")
+            change = more_than(
+                g.loc[both, m], one.loc[both, m], f"{m} at {speed:g} km/h", confidence
+            )
             if change is None:
                 continue
             mean, lo, hi = change
@@ -118,7 +120,7 @@ def train_table(rows: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
     return pd.DataFrame(table), pd.DataFrame(more)
 
 
-def middle_car(rows: pd.DataFrame, p0: float) -> pd.DataFrame:
+def middle_car(rows: pd.DataFrame, p0: float, confidence: float) -> pd.DataFrame:
     """Per speed: the middle car of three (wheels 5-8, car 2) against the one car, paired
     realisation by realisation: ``mean_middle / mean_1 - 1`` and its interval."""
     out = []
@@ -134,7 +136,9 @@ def middle_car(rows: pd.DataFrame, p0: float) -> pd.DataFrame:
                             "sperling_wz": three["sperling_wz_car2"]})  # fmt: skip
         both = mid.index.intersection(one.index)
         for m in MIDDLE:
-            change = more_than(mid.loc[both, m], one.loc[both, m], f"{m} at {speed:g} km/h")
+            change = more_than(
+                mid.loc[both, m], one.loc[both, m], f"{m} at {speed:g} km/h", confidence
+            )
             if change is None:
                 continue
             mean, lo, hi = change
@@ -144,7 +148,7 @@ def middle_car(rows: pd.DataFrame, p0: float) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
-def ranking_table(points: Points) -> pd.DataFrame:
+def ranking_table(points: Points, confidence: float) -> pd.DataFrame:
     """Per sweep: the subgrade stress at its lowest and highest value and the paired
     change between them, relative to the sweep's middle point."""
     out = []
@@ -157,14 +161,14 @@ def ranking_table(points: Points) -> pd.DataFrame:
         both = lo.index.intersection(hi.index)
         m = "subgrade_stress_max"
         d = (hi.loc[both, m] - lo.loc[both, m]).to_numpy() / mid[m].mean()
-        mean, a, b = interval(d)
+        mean, a, b = interval(d, confidence)
         out.append({"sweep": name, "key": key, "low": values[0], "high": values[-1],
                     "n": len(both), "change_over_range": mean, "ci_low": a, "ci_high": b,
                     **{f"mean_at_{v:g}": by[v][m].mean() for v in values}})  # fmt: skip
     return pd.DataFrame(out)
 
 
-def figures(table: pd.DataFrame, points: Points, out: Path) -> None:
+def figures(table: pd.DataFrame, points: Points, out: Path, confidence: float) -> None:
     fig, axes = plt.subplots(2, 4, figsize=(13, 6), layout="constrained")
     for ax, m in zip(axes.flat, METRICS):
         scale, unit = HEADLINE[m]
@@ -178,7 +182,8 @@ def figures(table: pd.DataFrame, points: Points, out: Path) -> None:
         ax.set_xticks(sorted(table["cars"].unique()))
     axes.flat[0].legend(fontsize=8)
     n = int(table["n"].min())
-    fig.suptitle(f"mean and 95 % interval over {n} realisations per point", fontsize=9)
+    fig.suptitle(f"mean and {100 * confidence:g} % interval over {n} realisations per point",
+                 fontsize=9)  # fmt: skip
     fig.savefig(out / "train.png", dpi=110)
     plt.close(fig)
     fig, ax = plt.subplots(figsize=(6, 3.8), layout="constrained")
@@ -186,7 +191,7 @@ def figures(table: pd.DataFrame, points: Points, out: Path) -> None:
         key = sweep_points(name)[0]
         rows = rows_of(points, f"{name}_", [key])
         x = np.sort(rows[key].unique())
-        m, lo, hi = np.array([interval(rows.loc[rows[key] == v, "subgrade_stress_max"])
+        m, lo, hi = np.array([interval(rows.loc[rows[key] == v, "subgrade_stress_max"], confidence)
                               for v in x]).T * 1e-3  # fmt: skip
         ax.errorbar(x / 1e6, m, yerr=[m - lo, hi - m], fmt="o-", ms=4, capsize=3,
                     label=f"{name}: {key} ({LABELS[name]})")  # fmt: skip
@@ -201,16 +206,17 @@ def figures(table: pd.DataFrame, points: Points, out: Path) -> None:
 def analyse(points: Points, out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     rows = rows_of(points, "cars", ["vehicle.cars", "speed_kmh"])
-    table, more = train_table(rows)
+    confidence = next(iter(points.results.values())).confidence
+    table, more = train_table(rows, confidence)
     table.to_csv(out / "train.csv", index=False)
     more.to_csv(out / "underestimate.csv", index=False)
     v = read_config(points.results[next(iter(points.results))].run_dir)["vehicle"]
     p0 = (v["mv"] + 2 * v["mb"] + 4 * v["mw"]) * GRAVITY / 4  # every wheel's static load
-    middle = middle_car(rows, p0)
+    middle = middle_car(rows, p0, confidence)
     middle.to_csv(out / "middle_car.csv", index=False)
-    ranking = ranking_table(points)
+    ranking = ranking_table(points, confidence)
     ranking.to_csv(out / "ranking.csv", index=False)
-    figures(table, points, out)
+    figures(table, points, out, confidence)
     wide = table.pivot_table(index=["speed_kmh", "cars"], columns="metric", values="mean")
     print(wide[list(METRICS)].to_string(float_format=lambda x: f"{x:.4g}"))
     excess = more.pivot_table(index=["speed_kmh", "cars"], columns="metric",

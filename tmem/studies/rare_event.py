@@ -577,9 +577,9 @@ def record_passages(run_dir: Path, scenario, evaluate: Evaluator, picks: dict) -
         store.write_record(label, out.records[label], runner.irregularity_of(profile))
 
 
-def compare_curves(settings: Settings):
+def compare_curves(settings: Settings, confidence: float):
     """The plain Monte Carlo exceedance of ``rare_event.compare`` (empirical, Wilson
-    interval) and the GEV tail fitted to it, or None."""
+    interval at ``confidence``) and the GEV tail fitted to it, or None."""
     if settings.compare is None:
         return None
     import scipy.stats as st
@@ -591,7 +591,7 @@ def compare_curves(settings: Settings):
     n = len(y)
     k = n - np.arange(n) - 1  # passages strictly above y[i] (no ties in continuous metrics)
     keep = (k > 0) & (np.arange(n) >= n // 2)
-    wil = np.array([stats.wilson_interval(int(j), n) for j in k[keep]])
+    wil = np.array([stats.wilson_interval(int(j), n, confidence) for j in k[keep]])
     mc = pd.DataFrame(
         {
             "threshold": settings.sign * y[keep],
@@ -600,7 +600,7 @@ def compare_curves(settings: Settings):
             "ci_high": wil[:, 1],
         }
     )
-    fit = stats.gev_fit(y)
+    fit = stats.gev_fit(y, return_periods=())
     t = np.linspace(np.median(y), settings.t, 100)
     p = st.genextreme.sf(t, fit["c"], fit["loc"], fit["scale"])
     gev = pd.DataFrame({"threshold": settings.sign * t, "probability": p})
@@ -616,7 +616,7 @@ def write_report(run_dir, result: Result, description, amplitudes: str, dimensio
     remove_temporaries(run_dir / "figures")
     settings, levels, confidence = result.settings, result.levels, result.confidence
     table, curve, picks = result.table(), result.curve(), result.picks()
-    compare = compare_curves(settings)
+    compare = compare_curves(settings, confidence)
     conf = f"{100 * confidence:g} %"
     last = table.iloc[-1]
     m, beyond, t = settings.metric, settings.beyond, settings.threshold

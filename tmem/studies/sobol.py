@@ -42,7 +42,7 @@ from tmem.config import validated  # noqa: E402
 from tmem.errors import ConfigError, TmemError  # noqa: E402
 from tmem.metrics import metric_names  # noqa: E402
 from tmem.report import figure_grid, save_figure, write_text  # noqa: E402
-from tmem.scenario import Outputs, Scenario  # noqa: E402
+from tmem.scenario import Outputs, Scenario, Statistics  # noqa: E402
 from tmem.store import atomic_write, read_config, remove_temporaries  # noqa: E402
 from tmem.studies import plain  # noqa: E402
 from tmem.studies.sweep import job_dirs, write_table  # noqa: E402
@@ -50,8 +50,6 @@ from tmem.study import run_study, write_outputs  # noqa: E402
 
 #: The swept coordinate of a sensitivity study.
 SAMPLE_KEY = "sensitivity.sample"
-#: Bootstrap resamples of SALib's index intervals.
-RESAMPLES = 1000
 
 
 @dataclass(frozen=True)
@@ -151,9 +149,11 @@ def outputs(table: pd.DataFrame, d: Design, confidence: float) -> pd.DataFrame:
     return pd.DataFrame(cols).sort_values("sample", ignore_index=True)
 
 
-def indices(per_sample: pd.DataFrame, d: Design, confidence: float) -> pd.DataFrame:
+def indices(per_sample: pd.DataFrame, d: Design, confidence: float, resamples: int) -> pd.DataFrame:
     """First-order (``S1``) and total (``ST``) Sobol indices of each output with their
-    intervals at ``confidence``: one row per output and parameter. Needs every sample."""
+    intervals at ``confidence`` (SALib's bootstrap of ``resamples`` over the base
+    samples: the study's ``statistics.bootstrap``): one row per output and parameter.
+    Needs every sample."""
     from SALib.analyze import sobol
 
     have = set(per_sample["sample"])
@@ -168,7 +168,7 @@ def indices(per_sample: pd.DataFrame, d: Design, confidence: float) -> pd.DataFr
     rows = []
     for name in d.outputs:
         y = per_sample[name].to_numpy(dtype=float)
-        si = sobol.analyze(d.problem, y, calc_second_order=False, num_resamples=RESAMPLES,
+        si = sobol.analyze(d.problem, y, calc_second_order=False, num_resamples=resamples,
                            conf_level=confidence, seed=d.seed + 1)  # fmt: skip
         se = per_sample[f"{name}/se"].to_numpy(dtype=float)
         noise = np.mean(se**2) / np.var(y) if np.var(y) > 0 else np.nan
@@ -267,21 +267,24 @@ def gather(sweep_dir, rebuild: bool = False) -> str:
     report; returns what to print."""
     table, _ = write_table(sweep_dir, rebuild, report=False)
     first = job_dirs(sweep_dir)[0]
-    confidence = Outputs.stored(first).statistics.confidence
-    write_sensitivity(Path(sweep_dir), table, stored_design(first), confidence)
+    write_sensitivity(
+        Path(sweep_dir), table, stored_design(first), Outputs.stored(first).statistics
+    )
     return (
         f"tmem: sweep of {len(table)} grid points summarised in {sweep_dir}/sweep.csv\n"
         f"Sobol indices in {sweep_dir}/sensitivity.csv; read {sweep_dir}/report.md"
     )
 
 
-def write_sensitivity(sweep_dir: Path, table: pd.DataFrame, design, confidence: float) -> None:
+def write_sensitivity(sweep_dir: Path, table: pd.DataFrame, design, statistics: Statistics) -> None:
     """``samples.csv`` (each sample's parameters and outputs), ``sensitivity.csv`` (the
-    Sobol indices) and the sensitivity report of a sweep over a design's samples."""
+    Sobol indices) and the sensitivity report of a sweep over a design's samples, at the
+    samples' ``statistics.*``."""
+    confidence = statistics.confidence
     per_sample = outputs(table, design, confidence)
     values = pd.DataFrame(design.samples()[per_sample["sample"]], columns=list(design.keys))
     samples = pd.concat([per_sample[["sample"]], values, per_sample.drop(columns="sample")], axis=1)
-    idx = indices(per_sample, design, confidence)
+    idx = indices(per_sample, design, confidence, statistics.bootstrap)
     for name, frame in (("samples.csv", samples), ("sensitivity.csv", idx)):
         atomic_write(sweep_dir / name, lambda p, f=frame: f.to_csv(p, index=False))
     write_report(sweep_dir, design, per_sample, idx, confidence)

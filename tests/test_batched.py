@@ -7,8 +7,10 @@ import scipy.sparse.linalg as spla
 from shapes import FRAMES, LANES, SHORT
 
 import tmem
+from tmem.build import build
+from tmem.config import checked
 from tmem.irregularity import Profile
-from tmem.scenario import Scenario, build
+from tmem.scenario import Scenario
 from tmem.solve.assembly import BW, band_from_sparse, band_matrices
 from tmem.solve.batched import NEGLIGIBLE, BatchedEngine, bandwidth, diagonals, wheel_windows
 from tmem.solve.equilibrium import static_equilibrium
@@ -86,7 +88,7 @@ def test_wheel_windows_keep_every_entry_that_counts():
 @pytest.mark.parametrize("t_index", [0, 7])
 def test_band_assembly_equals_sparse(overrides, t_index):
     cfg = tmem.load_config(SHORT + overrides)
-    model, plan = build(cfg)
+    model, plan = build(checked(cfg))
     t = plan.time(t_index)
     M, C, K = band_matrices(model.track, t)
     c, k = model.track.CK(t)
@@ -217,7 +219,7 @@ def test_realisation_is_bit_identical_in_any_batch(diagonals):
     (tmem.solve.runtime); then other batch sizes, positions and thread counts. In both
     forms of the diagonals (the default, per DOF type, under ``-m slow``)."""
     cfg = tmem.load_config(SHORT + ["irregularity=chinese", f"solver.diagonals={diagonals}"])
-    model, plan = build(cfg)
+    model, plan = build(checked(cfg))
     lanes = cfg.solver.lanes
     assert lanes == 16 and tmem.load_config([]).solver.diagonals == "per_dof_type"
     profs = Scenario.from_config(cfg).profiles(0, range(64))

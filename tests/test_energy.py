@@ -4,10 +4,11 @@ import numpy as np
 import pytest
 
 import tmem
+from tmem.build import track_params, vehicle
+from tmem.config import checked
 from tmem.model import Model
 from tmem.model.contact import LinearContact
 from tmem.model.track import Support, Track, build_mesh, graded_mesh
-from tmem.scenario import track_params, vehicle
 from tmem.solve.plan import Plan
 from tmem.solve.reference import ReferenceEngine
 
@@ -24,9 +25,10 @@ def undamped_model_at_rest(graded: bool):
             "track.mesh.element_length=0.125",
         ]
     )
-    params = track_params(cfg)
+    c = checked(cfg)
+    params = track_params(c.track)
     assert params.pad == Support(60e6, 0.0)
-    veh, contact = vehicle(cfg)
+    veh, contact = vehicle(c.vehicle)
     assert isinstance(contact, LinearContact)
     r = veh.wheel_positions
     nodes = graded_mesh(r, 30.0, 0.125, 1.0, 1.3, 0.625) if graded else build_mesh(r, 30.0, 0.125)

@@ -7,26 +7,31 @@ import pytest
 
 import tmem
 import tmem.irregularity as irr
+from tmem.build import irregularity_source
+from tmem.config import checked
 from tmem.errors import ConfigError, TmemError
 from tmem.irregularity.spectra import ChineseSpectrum, CsvError
-from tmem.scenario import irregularity_source
 
 
 def cfg_for(*overrides):
     return tmem.load_config(list(overrides))
 
 
+def source_of(cfg):
+    """The irregularity source of a composed config, checked as a study checks it."""
+    return irregularity_source(checked(cfg).irregularity)
+
+
 def source(*overrides):
-    return irregularity_source(cfg_for(*overrides))
+    return source_of(cfg_for(*overrides))
 
 
 @pytest.mark.parametrize("group", ["chinese", "german_low", "german_high", "fra"])
 def test_sample_from_config_is_reproducible(group):
     cfg = cfg_for(f"irregularity={group}", "seed=5")
-    x, z = irr.sample(irregularity_source(cfg), 300.0, 0.125, seed=5, realisation=2)
+    x, z = irr.sample(source_of(cfg), 300.0, 0.125, seed=5, realisation=2)
     assert x[1] - x[0] == 0.125 and x[-1] + 0.125 >= 400.0  # N dx >= 2 lambda_max
-    node = irregularity_source(cfg.irregularity)
-    _, z2 = irr.sample(node, 300.0, 0.125, seed=5, realisation=2)
+    _, z2 = irr.sample(source_of(cfg), 300.0, 0.125, seed=5, realisation=2)
     np.testing.assert_array_equal(z, z2)
     assert 1e-4 < z.std() < 2e-2  # m: between 0.1 mm and 20 mm RMS
 
@@ -73,7 +78,7 @@ def test_tabulated_spectrum_reproduces_chinese(tmp_path):
     path = tmp_path / "psd.csv"
     path.write_text("f,S\n" + "".join(f"{a:.17g},{b:.17g}\n" for a, b in zip(f, spec.S(f))))
     cfg = cfg_for("irregularity=tabulated", f"irregularity.path={path}")
-    tab = irregularity_source(cfg).spectrum
+    tab = source_of(cfg).spectrum
     ff = np.geomspace(0.006, 0.45, 50)
     # Log-log interpolation of a piecewise power law: exact away from the breakpoints,
     # within the 400-point table's resolution at them.
@@ -85,20 +90,20 @@ def test_measured_profile_is_deterministic(tmp_path):
     x = np.arange(0, 300.0, 0.25)
     path.write_text("x,z\n" + "".join(f"{a},{1e-3 * np.sin(a / 7)}\n" for a in x))
     cfg = cfg_for("irregularity=measured", f"irregularity.path={path}")
-    xs, zs = irr.sample(irregularity_source(cfg), 100.0, 0.5, seed=0, realisation=9)
+    xs, zs = irr.sample(source_of(cfg), 100.0, 0.5, seed=0, realisation=9)
     np.testing.assert_allclose(zs, 1e-3 * np.sin(xs / 7), atol=1e-8)
     with pytest.raises(TmemError, match="covers"):
         irr.MeasuredProfile.from_csv(path)(np.array([400.0]))
     # As the engines take it: resampled at irregularity.dx over the run, the same for
     # every realisation. Off the file's points, its linear interpolation errs by at most
     # h^2 / 8 max|z''| (h = 0.25 m) and the cubic on the samples by dx^3 / 6 max|z'''|.
-    prof = irregularity_source(cfg).profiles(5.0, 100.0, 0, [0, 1])
+    prof = source_of(cfg).profiles(5.0, 100.0, 0, [0, 1])
     assert prof[0] is prof[1] and prof[0].dx == cfg.irregularity.dx
     xr = np.linspace(5.0, 105.0, 1001)
     bound = 1e-3 * (0.25**2 / 8 / 7**2 + cfg.irregularity.dx**3 / 6 / 7**3)
     assert np.max(np.abs(prof[0](xr) - 1e-3 * np.sin(xr / 7))) < bound
     with pytest.raises(ConfigError, match=r"irregularity.path=.*covers x = 0..299.75 m"):
-        irregularity_source(cfg).profiles(0.0, 400.0, 0, [0])
+        source_of(cfg).profiles(0.0, 400.0, 0, [0])
 
 
 @pytest.mark.parametrize(
@@ -124,7 +129,7 @@ def test_measured_profile_is_deterministic(tmp_path):
 def test_bad_irregularity_config(overrides, key, valid):
     cfg = cfg_for(*overrides)
     with pytest.raises(ConfigError) as err:
-        irregularity_source(cfg)
+        source_of(cfg)
     msg = str(err.value)
     assert key in msg and valid in msg and "\n" not in msg
 
@@ -145,7 +150,7 @@ def test_malformed_csv_names_file_and_line(tmp_path, name, text, kind, message):
     path.write_bytes(text if isinstance(text, bytes) else text.encode())
     cfg = cfg_for(f"irregularity={kind}", f"irregularity.path={path}")
     with pytest.raises(CsvError) as err:
-        irregularity_source(cfg)
+        source_of(cfg)
     assert str(path) in str(err.value) and message in str(err.value)
 
 

@@ -26,16 +26,24 @@ ALLOWED = {
         "tmem.solve",
         "tmem.irregularity.synthesis",
     },  # fmt: skip
-    "tmem.config": {"tmem.errors"},
+    # The schema: its choices are the lower layers' names (spectra, treads, methods).
+    "tmem.config": {"tmem.errors", "tmem.irregularity", "tmem.model"},
     "tmem.store": {"tmem.errors", "tmem.result"},
+    "tmem.build": {
+        "tmem.config",
+        "tmem.errors",
+        "tmem.irregularity",
+        "tmem.model",
+        "tmem.solve.plan",
+    },  # fmt: skip
     "tmem.scenario": {
+        "tmem.build",
+        "tmem.config",
         "tmem.errors",
         "tmem.grid",
         "tmem.irregularity",
-        "tmem.metrics",
         "tmem.model",
         "tmem.solve.plan",
-        "tmem.config",
         "tmem.store",
     },  # fmt: skip
     "tmem.report": {"tmem.stats", "tmem.metrics", "tmem.scenario", "tmem.store"},

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import tmem
-from tmem.scenario import build
+from tmem.build import build
+from tmem.config import checked
 from tmem.solve.equilibrium import static_equilibrium
 from tmem.solve.reference import ReferenceEngine
 
@@ -63,7 +64,7 @@ def residue_solution(r, V, EI, rhoA, k, c):
 
 
 def mem_steady_state(cfg):
-    model, plan = build(cfg)
+    model, plan = build(checked(cfg))
     Z, _ = static_equilibrium(model)
     return model, plan, model.track.nodes, model.track.layer_deflection(Z, 0)
 
@@ -128,7 +129,7 @@ def test_time_integration_keeps_the_steady_state():
         winkler_overrides(300, 50e3)
         + ["simulation.lead_in=0", "simulation.travel=2", "simulation.ramp=0"]
     )
-    model, plan = build(cfg)
+    model, plan = build(checked(cfg))
     res = ReferenceEngine(model, plan).run()
     Z, _ = static_equilibrium(model)
     _, y_final = res.profile("rail")

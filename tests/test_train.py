@@ -7,10 +7,12 @@ import pytest
 from shapes import SHORT
 
 import tmem
+from tmem.build import build
+from tmem.config import checked
 from tmem.metrics import LOAD_METRICS, metric_names, sperling_weighting, sperling_wz
 from tmem.model.beam import gauss
 from tmem.model.vehicle import GRAVITY, HalfCarParams, train
-from tmem.scenario import Scenario, build
+from tmem.scenario import Scenario
 from tmem.solve.equilibrium import static_equilibrium
 from tmem.solve.reference import ReferenceEngine
 from tmem.study import BatchRunner
@@ -53,11 +55,11 @@ def test_default_domain_has_one_cars_margins():
     """The default domain is 60 m for one car and keeps its 20.0625 m beyond the outer
     wheels for a train; the mesh has a node at every wheel."""
     for cars in (1, 3):
-        model, _ = build(tmem.load_config([*SHORT, f"vehicle.cars={cars}"]))
+        model, _ = build(checked(tmem.load_config([*SHORT, f"vehicle.cars={cars}"])))
         nodes, r = model.track.nodes, model.wheel_positions
         assert nodes[-1] - r[-1] == r[0] - nodes[0] == 20.0625
         assert np.isin(r, nodes).all() and len(r) == 4 * cars
-    assert build(tmem.load_config(SHORT))[0].track.nodes[-1] == 30.0
+    assert build(checked(tmem.load_config(SHORT)))[0].track.nodes[-1] == 30.0
 
 
 def test_steady_train_carries_static_loads_and_moving_load_deflection():

@@ -4,14 +4,15 @@ import numpy as np
 import scipy.linalg as sla
 
 import tmem
+from tmem.build import build, vehicle
+from tmem.config import checked
 from tmem.model.vehicle import GRAVITY
-from tmem.scenario import build, vehicle
 from tmem.solve.equilibrium import static_equilibrium
 
 
 def test_static_wheel_loads_on_slab_track():
     cfg = tmem.load_config([])
-    model, _ = build(cfg)
+    model, _ = build(checked(cfg))
     _, F = static_equilibrium(model)
     P0 = (20000 + 2 * 1600 + 4 * 1200) * GRAVITY / 4
     assert abs(P0 - 68670.0) < 1e-9
@@ -42,7 +43,7 @@ def hand_written_rigid_track_matrices(v):
 
 def test_natural_frequencies_on_rigid_track():
     cfg = tmem.load_config([])
-    veh, _ = vehicle(cfg)
+    veh, _ = vehicle(checked(cfg).vehicle)
     upper = np.arange(6)
     w2 = sla.eigh(veh.K[np.ix_(upper, upper)], veh.M[np.ix_(upper, upper)], eigvals_only=True)
     M, K = hand_written_rigid_track_matrices(cfg.vehicle)

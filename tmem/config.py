@@ -1,21 +1,106 @@
 """The schema of ``conf/``: typed dataclasses registered with Hydra's ConfigStore, so an
-unknown key or a value of the wrong type is refused at composition. Types only: every
-default value lives in the YAML files (``None`` marks an optional key that a choice does
-not need). Ranges are checked by :mod:`tmem.scenario`.
+unknown key or a value of the wrong type is refused at composition. Each key states its
+type here, and where it has them its choices, its valid range and its unit (the field's
+``metadata``: :func:`key`); :func:`checked` refuses a value outside them and gives the
+typed config (the schema's dataclasses) that :mod:`tmem.build` builds from. Every default
+value lives in the YAML files (``None`` marks an optional key that a choice does not
+need). What depends on several keys (a mesh shorter than the train, a speed above the
+track's critical speed) is checked where it is built.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import typing
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, OmegaConf
-from omegaconf.errors import OmegaConfBaseException
+from omegaconf.errors import MissingMandatoryValue, OmegaConfBaseException
 
 from tmem.errors import ConfigError, TmemError
+from tmem.irregularity.spectra import COMPONENTS
+from tmem.irregularity.synthesis import AMPLITUDES, METHODS, RULES
+from tmem.model.contact import TREADS
+
+#: Shortest free rail beyond the outermost wheel at either end of the domain (m).
+MIN_MARGIN = 1.0
+#: Cars in a train (the contact Newton's cost grows with the cube of the wheels).
+MAX_CARS = 16
+#: Most pad phases a plan may hold: each keeps a factorisation (about 3 MB at the default
+#: mesh), so this bounds memory (57 phases at the defaults).
+MAX_PHASES = 1000
+#: Stiffest and most damped support accepted (per pad, or per metre for mortar and
+#: subgrade). Real supports stay below 1e10 N/m and 1e6 N s/m (thesis ranges: 20-1300
+#: MN/m, 20-130 kN s/m); the tests take 1e15 N/m as rigid. Beyond these bounds the
+#: support swamps the rail in double precision: the critical speed drifts by 0.15 % at
+#: 1e20 N/m and is lost at 1e30 (and the time integration with it).
+SUPPORT_K_MAX = 1e16
+SUPPORT_C_MAX = 1e12
+#: Largest base seed: seeds are stored as 64-bit integers.
+MAX_SEED = 2**63 - 1
+
+
+@dataclass(frozen=True)
+class Range:
+    """The valid values of a number: ``low`` and ``high`` (None: unbounded), each bound
+    open or closed; every finite number where both are None."""
+
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    high_open: bool = False
+
+    def holds(self, x) -> bool:
+        if not math.isfinite(x):
+            return False
+        above = self.low is None or (x > self.low if self.low_open else x >= self.low)
+        below = self.high is None or (x < self.high if self.high_open else x <= self.high)
+        return above and below
+
+    def text(self, integer: bool = False) -> str:
+        lo, hi = self.low, self.high
+        if lo is not None and hi is not None:
+            if integer and not (self.low_open or self.high_open):
+                return f"in {int(lo)}..{int(hi)}"
+            left, right = "(" if self.low_open else "[", ")" if self.high_open else "]"
+            return f"in {left}{lo:g}, {hi:g}{right}"
+        if lo is not None:
+            return f"{'>' if self.low_open else '>='} {lo:g}"
+        if hi is not None:
+            return f"{'<' if self.high_open else '<='} {hi:g}"
+        return "a finite number"
+
+
+def key(unit: str = "", *, low=None, high=None, low_open=False, high_open=False, choices=(),
+        default=MISSING):  # fmt: skip
+    """A schema field with its ``unit``, range (``low``, ``high``, each bound open or
+    not; for a list, of each element) or ``choices``."""
+    bounded = low is not None or high is not None or unit
+    valid = Range(low, high, low_open, high_open) if bounded and not choices else None
+    meta = {"unit": unit, "range": valid, "choices": tuple(choices)}
+    return field(default=default, metadata=meta)
+
+
+def positive(unit: str, high=None, default=MISSING):
+    """A number > 0 (at most ``high``)."""
+    return key(unit, low=0, high=high, low_open=True, default=default)
+
+
+def nonnegative(unit: str, high=None, default=MISSING):
+    """A number >= 0 (at most ``high``)."""
+    return key(unit, low=0, high=high, default=default)
+
+
+def count(low: int, high: int | None = None):
+    """A whole number >= ``low`` (at most ``high``)."""
+    return key("", low=low, high=high)
+
+
+def one_of(*choices, default=MISSING):
+    return key(choices=choices, default=default)
 
 
 @dataclass
@@ -24,31 +109,34 @@ class LayerConfig:
     ``width_bottom``, ``height``; equal widths for a rectangle). ``I`` is about the
     section's own centroid."""
 
-    rho: float = MISSING
-    E: float = MISSING
-    nu: float = MISSING
-    kappa: float = MISSING
-    area: float | None = None
-    inertia: float | None = None
-    width_top: float | None = None
-    width_bottom: float | None = None
-    height: float | None = None
+    rho: float = positive("kg/m^3")
+    E: float = positive("Pa")
+    nu: float = key("Poisson's ratio", low=-1.0, high=0.5, low_open=True, high_open=True)
+    kappa: float = positive("shear coefficient")
+    area: float | None = positive("m^2", default=None)
+    inertia: float | None = positive("m^4", default=None)
+    width_top: float | None = positive("m", default=None)
+    width_bottom: float | None = positive("m", default=None)
+    height: float | None = positive("m", default=None)
 
 
 @dataclass
-class SupportConfig:
-    k: float = MISSING
-    c: float = MISSING
+class PadConfig:
+    """The rail pads and fastenings, per pad."""
+
+    k: float = positive("N/m per pad", high=SUPPORT_K_MAX)
+    c: float = nonnegative("N s/m per pad", high=SUPPORT_C_MAX)
+    spacing: float = positive("m")
 
 
 @dataclass
-class ContinuousSupportConfig(SupportConfig):
-    width: float = MISSING
+class ContinuousSupportConfig:
+    """A continuous support (the CA mortar, the subgrade), per metre of track; ``width``
+    carries its stress."""
 
-
-@dataclass
-class PadConfig(SupportConfig):
-    spacing: float = MISSING
+    k: float = positive("N/m per metre", high=SUPPORT_K_MAX)
+    c: float = nonnegative("N s/m per metre", high=SUPPORT_C_MAX)
+    width: float = positive("m")
 
 
 @dataclass
@@ -56,20 +144,20 @@ class MeshConfig:
     """The moving mesh; ``fine_zone``, ``growth`` and ``coarse_length`` shape a graded
     mesh only."""
 
-    grading: str = MISSING
-    element_length: float = MISSING
-    length: float | None = MISSING
-    margin: float = MISSING
-    fine_zone: float = MISSING
-    growth: float = MISSING
-    coarse_length: float = MISSING
+    grading: str = one_of("uniform", "graded")
+    element_length: float = positive("m")
+    length: float | None = positive("m")
+    margin: float = key("m", low=MIN_MARGIN)
+    fine_zone: float = nonnegative("m")
+    growth: float = key("ratio of neighbouring elements", low=1.0, high=2.0, low_open=True)
+    coarse_length: float = positive("m")
 
 
 @dataclass
 class TrackConfig:
-    pads: str = MISSING
-    beam: str = MISSING
-    boundary: str = MISSING
+    pads: str = one_of("discrete", "continuous")
+    beam: str = one_of("timoshenko", "euler_bernoulli")
+    boundary: str = one_of("fixed", "free")
     pad: PadConfig = MISSING
     mortar: ContinuousSupportConfig = MISSING
     subgrade: ContinuousSupportConfig = MISSING
@@ -81,38 +169,42 @@ class TrackConfig:
 
 @dataclass
 class ContactConfig:
-    law: str = MISSING
-    tread: str = MISSING
-    radius: float = MISSING
-    kc: float = MISSING
+    law: str = one_of("hertz", "linear")
+    tread: str = one_of(*TREADS)
+    radius: float = positive("m")
+    kc: float = positive("N/m")
 
 
 @dataclass
 class HalfCarConfig:
-    type: str = MISSING
-    mv: float = MISSING
-    Jv: float = MISSING
-    mb: float = MISSING
-    Jb: float = MISSING
-    mw: float = MISSING
-    kp: float = MISSING
-    cp: float = MISSING
-    ks: float = MISSING
-    cs: float = MISSING
-    lw: float = MISSING
-    lb: float = MISSING
-    cars: int = MISSING
-    car_length: float = MISSING
-    coupler_k: float = MISSING
-    coupler_c: float = MISSING
+    type: str = one_of("half_car")
+    mv: float = positive("kg")
+    Jv: float = positive("kg m^2")
+    mb: float = positive("kg")
+    Jb: float = positive("kg m^2")
+    mw: float = positive("kg")
+    kp: float = positive("N/m")
+    cp: float = nonnegative("N s/m")
+    ks: float = positive("N/m")
+    cs: float = nonnegative("N s/m")
+    lw: float = positive("m")
+    lb: float = positive("m")
+    cars: int = count(1, MAX_CARS)
+    car_length: float = positive("m")
+    coupler_k: float = nonnegative("N/m")
+    coupler_c: float = nonnegative("N s/m")
     contact: ContactConfig = MISSING
 
 
 @dataclass
 class MovingLoadConfig:
-    type: str = MISSING
-    positions: list[float] = MISSING
-    forces: list[float] = MISSING
+    type: str = one_of("moving_load")
+    positions: list[float] = key("m")
+    forces: list[float] = key("N, downward")
+
+
+#: The irregularity's sources (``irregularity.type``).
+IRREGULARITIES = ("none", "chinese", "german_low", "german_high", "fra", "tabulated", "measured")
 
 
 @dataclass
@@ -120,48 +212,50 @@ class IrregularityConfig:
     """Irregularity source; ``band`` is ``[lambda_min, lambda_max]`` in m. A type reads
     only its own keys (``none`` none of them; ``percentile`` for ``chinese`` only)."""
 
-    type: str = MISSING
-    component: str = MISSING
-    percentile: float | None = None
-    track_class: int | None = None
+    type: str = one_of(*IRREGULARITIES)
+    component: str | None = one_of(*COMPONENTS, default=None)
+    percentile: float | None = key("%", low=0.0, high=100.0, low_open=True, high_open=True,
+                                   default=None)  # fmt: skip
+    track_class: int | None = key("FRA class", low=1, high=6, default=None)
     path: str | None = None
-    band: list[float] = MISSING
-    dx: float = MISSING
-    method: str = MISSING
-    rule: str = MISSING
-    amplitudes: str = "fixed"  # runs stored before the key had fixed amplitudes
+    band: list[float] | None = positive("m", default=None)
+    dx: float | None = positive("m", default=None)
+    method: str | None = one_of(*METHODS, default=None)
+    rule: str | None = one_of(*RULES, default=None)
+    amplitudes: str = one_of(*AMPLITUDES, default="fixed")  # runs stored before it: fixed
 
 
 @dataclass
 class SolverConfig:
-    dt_max: float = MISSING
-    steps_per_pad: int = MISSING
-    newton_tol: float = MISSING
-    newton_max_iter: int = MISSING
-    batch_size: int = MISSING
-    lanes: int = MISSING
-    threads: int = MISSING
-    arch: str = MISSING
-    precision: str = MISSING
-    diagonals: str = "shared"  # runs stored before the key ran shared; conf: per_dof_type
+    dt_max: float = positive("s")
+    steps_per_pad: int = count(1, MAX_PHASES)
+    newton_tol: float = positive("-")
+    newton_max_iter: int = count(1)
+    batch_size: int = count(1)
+    lanes: int = count(1)
+    threads: int = count(0)
+    arch: str = one_of("cpu", "cuda", "vulkan")
+    precision: str = one_of("f64", "f32")
+    # runs stored before the key ran shared; conf: per_dof_type
+    diagonals: str = one_of("shared", "per_dof_type", default="shared")
 
 
 @dataclass
 class SimulationConfig:
-    lead_in: float = MISSING
-    travel: float = MISSING
-    ramp: float = MISSING
-    x_start: float = MISSING
+    lead_in: float = nonnegative("m")
+    travel: float = positive("m")
+    ramp: float = nonnegative("m")
+    x_start: float = key("m")
 
 
 @dataclass
 class StatisticsConfig:
     """Across-realisation statistics (SPEC 7); they do not change the stored rows."""
 
-    confidence: float = MISSING
-    bootstrap: int = MISSING
-    unloading_limits: list[float] = MISSING
-    return_periods: list[float] = MISSING
+    confidence: float = key("-", low=0.0, high=1.0, low_open=True, high_open=True)
+    bootstrap: int = key("resamples", low=100)
+    unloading_limits: list[float] = key("-", low=0.0, high=1.0, low_open=True)
+    return_periods: list[float] = key("realisations", low=1.0, low_open=True)
 
 
 @dataclass
@@ -200,14 +294,14 @@ class TmemConfig:
     solver: SolverConfig = MISSING
     simulation: SimulationConfig = MISSING
     statistics: StatisticsConfig = MISSING
-    speed_kmh: float = MISSING
-    seed: int = MISSING
+    speed_kmh: float = positive("km/h")
+    seed: int = key("", low=0, high=MAX_SEED)
     crn: bool = MISSING
-    n_realisations: int = MISSING
-    first_realisation: int = MISSING
-    engine: str = MISSING
+    n_realisations: int = count(1)
+    first_realisation: int = count(0)
+    engine: str = one_of("batched", "reference")
     record: list[int] = MISSING
-    frames: int = MISSING
+    frames: int = count(0)
     sensitivity: SensitivityConfig | None = None
     rare_event: RareEventConfig | None = None
 
@@ -256,6 +350,53 @@ def _schema_of(hint, value):
         return VEHICLES.get(value.get("type"), HalfCarConfig)
     options = typing.get_args(hint) or (hint,)  # X | None: X
     return next((t for t in options if dataclasses.is_dataclass(t)), None)
+
+
+def checked(cfg) -> TmemConfig:
+    """The typed config of ``cfg`` (a composed or :func:`validated` config): every key
+    read by some part of tmem (:func:`check_keys`), every value given (a ``???`` left
+    is refused), and each within its choices or range (:func:`key`). Raises a one-line
+    :class:`~tmem.errors.ConfigError` naming the key, its value and what is valid."""
+    check_keys(cfg)
+    out = typed(cfg)
+    check_values(out)
+    return out
+
+
+def typed(cfg) -> TmemConfig:
+    """The schema's dataclasses holding ``cfg``'s values, unchecked (a ``???`` left is
+    refused)."""
+    try:
+        return OmegaConf.to_object(cfg)
+    except MissingMandatoryValue as err:
+        raise ConfigError(err.full_key, "???", "a value is required") from None
+
+
+def check_values(node, prefix: str = "") -> None:
+    """Each value of ``node`` (a schema dataclass at the dotted key ``prefix``) within its
+    choices or range."""
+    for f in dataclasses.fields(node):
+        value, name = getattr(node, f.name), f"{prefix}{f.name}"
+        if dataclasses.is_dataclass(value):
+            check_values(value, f"{name}.")
+        elif value is not None:
+            _check_value(name, value, f.metadata)
+
+
+def _check_value(name: str, value, meta) -> None:
+    """One key's value against its choices or range (a list: each element)."""
+    if meta.get("choices") and value not in meta["choices"]:
+        raise ConfigError(name, value, f"must be one of {', '.join(meta['choices'])}")
+    valid = meta.get("range")
+    if valid is None:
+        return
+    many = isinstance(value, list)
+    bad = [x for x in (value if many else [value]) if not valid.holds(x)]
+    if bad:
+        integer = all(isinstance(x, int) and not isinstance(x, bool) for x in bad)
+        unit = f" ({meta['unit']})" if meta["unit"] else ""
+        text = f"{'each ' if many else ''}must be {valid.text(integer)}{unit}"
+        raise ConfigError(name, value, text)
 
 
 def validated(plain: dict, source: str) -> DictConfig:

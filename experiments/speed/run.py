@@ -24,10 +24,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from tmem.config import validated  # noqa: E402
+from tmem.build import track_params  # noqa: E402
+from tmem.config import checked, validated  # noqa: E402
 from tmem.metrics import HEADLINE  # noqa: E402
 from tmem.model.dispersion import K_RANGE, critical_speed, phase_velocity  # noqa: E402
-from tmem.scenario import track_params  # noqa: E402
 from tmem.store import read_config  # noqa: E402
 from tmem.studies.campaign import Campaign, Points, run  # noqa: E402
 
@@ -98,7 +98,7 @@ def analyse(points: Points, out: Path) -> pd.DataFrame:
     out.mkdir(parents=True, exist_ok=True)
     t = table(points)
     job = next(iter(points.results.values())).run_dir
-    params = track_params(validated(read_config(job), str(job / "config.yaml")))
+    params = track_params(checked(validated(read_config(job), str(job / "config.yaml"))).track)
     v_cr = critical_speed(params)
     t["speed_over_critical"] = t["speed_kmh"] / (v_cr * 3.6)
     t.to_csv(out / "speed.csv", index=False)

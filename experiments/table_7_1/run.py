@@ -32,8 +32,9 @@ import pandas as pd  # noqa: E402
 
 import tmem  # noqa: E402
 from tmem import stats  # noqa: E402
+from tmem.build import irregularity_source  # noqa: E402
+from tmem.config import checked  # noqa: E402
 from tmem.irregularity.synthesis import bin_powers, record_size  # noqa: E402
-from tmem.scenario import irregularity_source  # noqa: E402
 from tmem.studies.campaign import Campaign, run  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
@@ -91,8 +92,7 @@ def variants_table(results: dict) -> pd.DataFrame:
 def record_length_table() -> pd.DataFrame:
     """Variance of the irregularity (mm^2), total and in FORCE_BAND, of the default
     spectrum's profiles by rule and record length (expected values: the bin powers)."""
-    cfg = tmem.load_config([])
-    irr = irregularity_source(cfg)
+    irr = irregularity_source(checked(tmem.load_config([])).irregularity)
     out = []
     for length in (128.0, 256.0, 512.0, 1024.0, 4096.0):
         n = record_size(length, irr.dx, 0.0)

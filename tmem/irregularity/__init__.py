@@ -1,10 +1,11 @@
 """Track irregularity: spectra, random profile synthesis, measured profiles (SPEC 6).
 
 Independent of the track model and of the config: it provides profiles ``z(x)`` (m, rail
-top raised positive) of the ground coordinate ``x`` (m). :mod:`tmem.scenario` builds the
-configured source::
+top raised positive) of the ground coordinate ``x`` (m). :mod:`tmem.build` builds the
+configured source from the checked config::
 
-    source = tmem.scenario.irregularity_source(tmem.load_config(["irregularity=fra"]))
+    cfg = tmem.config.checked(tmem.load_config(["irregularity=fra"]))
+    source = tmem.build.irregularity_source(cfg.irregularity)
     x, z = tmem.irregularity.sample(source, length=200.0, dx=0.125, seed=0, realisation=3)
 """
 

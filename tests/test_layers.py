@@ -61,6 +61,8 @@ ALLOWED = {
     },  # fmt: skip
     "tmem.shards": {"tmem.errors", "tmem.store", "tmem.study"},
     "tmem.subset": set(),
+    "tmem.mixture": set(),
+    "tmem.design_points": {"tmem.mixture"},
     "tmem.studies": {
         "tmem.config",
         "tmem.errors",
@@ -74,6 +76,8 @@ ALLOWED = {
         "tmem.study",
         "tmem.studies",
         "tmem.subset",
+        "tmem.mixture",
+        "tmem.design_points",
         "tmem.viz",
     },
     # The Hydra callback that ends a multirun: the registry gathers the jobs.

@@ -9,7 +9,7 @@ from shapes import TINY
 import tmem
 from tmem import subset
 from tmem.scenario import Scenario
-from tmem.studies import rare_event
+from tmem.studies import importance, rare_event
 from tmem.studies.rare_event import AT_LEAST_HALF, ESTIMATE, Result, load_levels
 from tmem.summarise import main as summarise
 
@@ -146,13 +146,58 @@ def test_a_threshold_below_the_median_answers_at_least_half_after_level_0(tmp_pa
         ("rare_event.n_per_level=15", "rare_event.n_per_level=15: N p0 = 1.5"),
         ("rare_event.max_levels=0", "rare_event.max_levels=0: must be >= 1"),
         ("irregularity=none", "irregularity='none': a rare-event study needs a random"),
+        ("rare_event.method=importance", "rare_event.method='importance': must be one of"),
+        ("rare_event.samples=1", "rare_event.samples=1: must be >= 2 (passages)"),
+        ("rare_event.method=mixture",
+         "rare_event.metric='contact_force_max': rare_event.method=mixture answers "
+         "unloading_rate only"),
+        ("rare_event.method=mixture rare_event.metric=unloading_rate",
+         "irregularity.amplitudes='fixed': rare_event.method=mixture needs gaussian"),
     ],
-)
+)  # fmt: skip
 def test_bad_rare_event_input_is_one_line(refused, tmp_path, override, message):
-    code, out = refused([*RARE, override, f"hydra.run.dir={tmp_path / 'run'}"])
+    code, out = refused([*RARE, *override.split(), f"hydra.run.dir={tmp_path / 'run'}"])
     assert code == 2 and out.err.startswith(f"tmem: error: {message}"), out.err
     assert len(out.err.strip().splitlines()) == 1
     assert not (tmp_path / "run").exists()
+
+
+#: The mixture method (rare_event.method=mixture) in the same shape, Gaussian amplitudes,
+#: recorded without layer profiles (frames=0: the recording draws no moving track).
+MIXTURE = [*TINY, "+study=rare_event", "speed_kmh=400", "irregularity.amplitudes=gaussian",
+           "rare_event.method=mixture", "rare_event.threshold=0.65",
+           "rare_event.samples=8", "frames=0"]  # fmt: skip
+
+
+def test_the_mixture_method_writes_a_runs_files_and_resumes(tmp_path, capsys):
+    def mixture_run(*overrides):
+        scenario = Scenario.from_config(tmem.load_config([*MIXTURE, *overrides]))
+        return rare_event.run(scenario, tmp_path, progress=False)
+
+    result = mixture_run()
+    for name in ("rare_event.csv", "report.md", "recording.rrd", "figures/estimate.png",
+                 "mixture/family.npz", "mixture/samples.parquet"):  # fmt: skip
+        assert (tmp_path / name).is_file(), name
+    table = pd.read_csv(tmp_path / "rare_event.csv")
+    samples = pd.read_parquet(tmp_path / "mixture/samples.parquet")
+    assert len(table) == 1 and len(samples) == 8
+    assert table["evaluations"].iloc[-1] == 64 + 4 * len(importance.SCALES) + 8
+    # The answer from the stored samples by hand, their weights from the stored family.
+    family = importance.family_of(Scenario.from_config(tmem.load_config(MIXTURE)), result.fit)
+    u = np.stack(samples["u"].to_numpy())
+    np.testing.assert_allclose(samples["log_weight"], family.log_weight(u), rtol=1e-12)
+    w = np.where(samples["y"] > 0.65, np.exp(samples["log_weight"]), 0.0)
+    assert table["probability"].iloc[-1] == pytest.approx(w.mean(), rel=1e-12)
+    assert table["answer"].iloc[-1] == (ESTIMATE if w.any() else importance.NO_FAILURE)
+    # More samples: the stored eight are kept and four more drawn after them.
+    more = mixture_run("rare_event.samples=12")
+    assert len(more.samples) == 12
+    pd.testing.assert_frame_equal(more.samples.iloc[:8], samples, check_dtype=False)
+    # Rebuilt from the stored samples and family, with no engine: the same answer.
+    before = (tmp_path / "rare_event.csv").read_text()
+    assert summarise([str(tmp_path)]) == 0
+    assert (tmp_path / "rare_event.csv").read_text() == before
+    assert rare_event.load(tmp_path).answer == more.answer
 
 
 def test_runs_of_other_seeds_merge_into_one_estimate(whole, tmp_path, capsys):

@@ -51,11 +51,15 @@ def test_subset_simulation_is_unbiased_and_states_its_scatter(case):
         p, cov = subset.estimate(levels, t, P0)
         estimates.append(p)
         covs.append(cov)
+    assert_unbiased_with_its_scatter(estimates, covs, exact)
+
+
+def assert_unbiased_with_its_scatter(estimates, covs, exact: float) -> None:
+    """The issue's criteria over independent runs: the mean within 2 standard errors of
+    the exact value, and the observed scatter within a factor 1.5 of the reported CoV."""
     estimates = np.asarray(estimates)
-    se = estimates.std(ddof=1) / np.sqrt(RUNS)
-    # The issue's criteria: the mean within 2 standard errors of the exact value...
+    se = estimates.std(ddof=1) / np.sqrt(len(estimates))
     assert abs(estimates.mean() - exact) < 2 * se, (estimates.mean() / exact, se / exact)
-    # ... and the observed scatter within a factor 1.5 of the reported CoV.
     observed = estimates.std(ddof=1) / estimates.mean()
     assert 1 / 1.5 < observed / np.mean(covs) < 1.5, (observed, np.mean(covs))
 

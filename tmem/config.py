@@ -273,7 +273,9 @@ class SensitivityConfig:
 @dataclass
 class RareEventConfig:
     """A rare-event study (:mod:`tmem.studies.rare_event`): ``P(metric beyond threshold)`` by
-    subset simulation; ``compare`` is the run directory of a plain study to draw over."""
+    subset simulation (``p0``, ``n_per_level``, ``max_levels``) or by importance sampling
+    with a mixture about the design points (``samples``; :mod:`tmem.studies.importance`);
+    ``compare`` is the run directory of a plain study to draw over."""
 
     metric: str = MISSING
     threshold: float = MISSING
@@ -281,6 +283,9 @@ class RareEventConfig:
     n_per_level: int = MISSING
     max_levels: int = MISSING
     compare: str | None = None
+    # runs stored before the keys were subset simulation's
+    method: str = one_of("subset", "mixture", default="subset")
+    samples: int = key("passages", low=2, default=2000)
 
 
 @dataclass

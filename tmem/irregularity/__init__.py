@@ -90,6 +90,13 @@ class RandomIrregularity:
         n = record_size(length + 1.0, self.dx, 1.0 / self.band[0])
         return n, bin_powers(self.spectrum, self.band, n, self.dx, self.rule)[1]
 
+    def bins(self, length: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(f_k, P_k)`` (1/m, m^2) of the bins of power of a profile covering
+        ``length`` m, in ``u``'s order (:mod:`tmem.irregularity.synthesis`)."""
+        n, p = self._powers(length)
+        k = synthesis.active_bins(p)
+        return k / (n * self.dx), p[k]
+
     def dimension(self, length: float) -> int:
         """Length of the standard-normal vector ``u`` of a profile covering ``length`` m."""
         return synthesis.normal_dimension(self._powers(length)[1], self.amplitudes)

@@ -93,7 +93,8 @@ ESTIMATE, BOUND, AT_LEAST_HALF = "estimate", "bound", "at least 0.5"
 @dataclass(frozen=True)
 class Settings:
     """``rare_event.*``, checked: failure is ``sign * metric > sign * threshold``
-    (``sign = -1`` for a minimum such as ``contact_force_min``)."""
+    (``sign = -1`` for a minimum such as ``contact_force_min``); ``method`` subset
+    simulation (``p0``, ``n`` per level, ``max_levels``) or the mixture (``samples``)."""
 
     metric: str
     threshold: float
@@ -101,6 +102,8 @@ class Settings:
     n: int
     max_levels: int
     compare: Path | None
+    method: str = "subset"
+    samples: int = 0
 
     @property
     def sign(self) -> float:
@@ -126,7 +129,8 @@ class Settings:
         r = config[SECTION]
         compare = None if r.get("compare") is None else Path(r["compare"])
         return cls(r["metric"], float(r["threshold"]), float(r["p0"]), int(r["n_per_level"]),
-                   int(r["max_levels"]), compare)  # fmt: skip
+                   int(r["max_levels"]), compare, r.get("method", "subset"),
+                   int(r.get("samples", 0)))  # fmt: skip
 
     @classmethod
     def of(cls, scenario) -> Settings:
@@ -159,6 +163,10 @@ class Settings:
                 "a rare-event study needs a random irregularity (a spectrum): with none or a "
                 "measured profile every passage is the same",
             )
+        if r["method"] == "mixture":
+            from tmem.studies import importance
+
+            importance.check_scenario(scenario)
         compare = r.get("compare")
         if compare is not None and not (Path(compare) / "realisations.parquet").is_file():
             raise ConfigError(
@@ -475,8 +483,13 @@ def scenario(cfg):
 
 def check(scenario, run_dir, point: dict | None = None) -> None:
     """Everything a run checks before it writes: the settings, the run directory."""
-    Settings.of(scenario)
-    check_resumable(Path(run_dir), config_without(scenario.config, ("hydra",)))
+    config = config_without(scenario.config, ("hydra",))
+    if Settings.of(scenario).method == "mixture":
+        from tmem.studies import importance
+
+        importance.check_resumable(Path(run_dir), config)
+    else:
+        check_resumable(Path(run_dir), config)
 
 
 def run(
@@ -487,12 +500,11 @@ def run(
     and, with ``report``, the two passages recorded, the report and the recording."""
     run_dir = Path(run_dir)
     settings = Settings.of(scenario)
-    config = config_without(scenario.config, ("hydra",))
-    check_resumable(run_dir, config)
-    (run_dir / "levels").mkdir(parents=True, exist_ok=True)
-    remove_temporaries(run_dir / "levels")
-    write_config(run_dir, config)
-    evaluate = Evaluator(scenario, settings, scenario.stream({}))
+    if settings.method == "mixture":
+        from tmem.studies import importance
+
+        return importance.run(scenario, run_dir, progress, report)
+    evaluate = open_run(scenario, run_dir, settings, "levels", check_resumable)
     levels = answering(load_levels(run_dir), settings.t, settings.p0)
 
     @contextmanager
@@ -530,9 +542,31 @@ def run(
     return result
 
 
+def _method(run_dir) -> str:
+    return read_config(run_dir)[SECTION].get("method", "subset")
+
+
+def open_run(scenario, run_dir: Path, settings: Settings, folder: str, check) -> Evaluator:
+    """Start (or resume) a run of either method in ``run_dir``: the directory checked
+    against the scenario's config (``check(run_dir, config)``), ``folder`` made (its
+    unfinished files removed), the config stored; the engine as the method calls it."""
+    config = config_without(scenario.config, ("hydra",))
+    check(run_dir, config)
+    (run_dir / folder).mkdir(parents=True, exist_ok=True)
+    remove_temporaries(run_dir / folder)
+    write_config(run_dir, config)
+    return Evaluator(scenario, settings, scenario.stream({}))
+
+
 def load(run_dir) -> Result | None:
-    """The result of the run that finished in ``run_dir``, or None."""
-    return Result.load(run_dir) if (Path(run_dir) / "rare_event.csv").is_file() else None
+    """The result of the run that finished in ``run_dir`` (either method's), or None."""
+    if not (Path(run_dir) / "rare_event.csv").is_file():
+        return None
+    if _method(run_dir) == "mixture":
+        from tmem.studies import importance
+
+        return importance.Result.load(run_dir)
+    return Result.load(run_dir)
 
 
 def finished(run_dir, scenario) -> Result | None:
@@ -550,6 +584,10 @@ def summarise(run_dir) -> str:
     levels and records (no engine)."""
     from tmem.scenario import Outputs
 
+    if _method(run_dir) == "mixture":
+        from tmem.studies import importance
+
+        return importance.summarise(run_dir)
     result = Result.load(run_dir)
     result.save(run_dir)
     dimension = len(result.levels[0].u[0])
@@ -729,10 +767,11 @@ def probability_band(curve: pd.DataFrame, confidence: float):
     return np.array([b[0] for b in band]), np.array([b[1] for b in band])
 
 
-def write_recording(run_dir, result: Result) -> Path:
-    """``recording.rrd`` of a rare-event run: its recorded passages (``picks``: label ->
-    (description, u)), opening on the most probable failure, the exceedance curve
-    (``exceedance``, the report's figure) and the levels (``summary``)."""
+def write_recording(run_dir, result, figure: str = "exceedance") -> Path:
+    """``recording.rrd`` of a rare-event run (``result``: either method's): its recorded
+    passages (``picks``: label -> (description, u)), opening on the most probable
+    failure, the report's figure ``figure`` (the exceedance curve of subset simulation,
+    the mixture's running estimate) and the answer (``summary``)."""
     run_dir = Path(run_dir)
     settings, table, picks = result.settings, result.table(), result.picks()
     store = Store.open(run_dir)
@@ -740,12 +779,12 @@ def write_recording(run_dir, result: Result) -> Path:
     frames = store.recorded_extra("frames")
     samples = store.recorded_extra("irregularity")
     scene = store.scene()
-    figure = run_dir / "figures" / "exceedance.png"
+    path = run_dir / "figures" / f"{figure}.png"
 
     def log(rec):
         labels = {k: f"record {k}" for k in records}
         log_records(rec, records, frames, samples, scene, labels)
-        rec.log("exceedance", rr.EncodedImage(path=figure), static=True)
+        rec.log(figure, rr.EncodedImage(path=path), static=True)
         lines = [f"# P({settings.metric} {settings.beyond} {settings.threshold:g})", ""]
         if scene is not None:
             lines += [*scene[0]["description"], ""]
@@ -755,7 +794,7 @@ def write_recording(run_dir, result: Result) -> Path:
 
     recorded = sorted(records)
     title = picks[recorded[0]][0].split(":")[0] if recorded else None
-    curve = rrb.Spatial2DView(origin="exceedance", name="exceedance curve (log P)")
+    curve = rrb.Spatial2DView(origin=figure, name=f"{figure} (log P)")
     blueprint = study_blueprint(recorded, frames, samples, [], scene, title, [curve])
     return save_recording(run_dir / "recording.rrd", log, blueprint)
 

@@ -373,7 +373,7 @@ def study_blueprint(
     r0 = recorded[0] if recorded else None
     title = title or f"realisation {r0}"
     top = []
-    if r0 is not None and r0 in frames and scene is not None:
+    if r0 is not None and r0 in frames and len(frames[r0]) and scene is not None:
         f = frames[r0]
         r_range = [float(f["r"].min()), float(f["r"].max())]
         deepest = TRACK_SCALE * max(-float(f["rail"].min()), 1e-5)

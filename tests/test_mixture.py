@@ -1,0 +1,91 @@
+"""The mixture importance sampler against exact probabilities of analytic limit states in
+the model's dimension (SPEC 9; the engine is not involved): the cases of
+tests/test_subset.py and a union of many half-spaces, as a passage's failure is a union
+over the places along the window."""
+
+import numpy as np
+import pytest
+from scipy.special import ndtr, ndtri
+from test_subset import CASES, RUNS, D, assert_unbiased_with_its_scatter
+
+from tmem import mixture
+
+
+def union(k: int, p_each: float):
+    """Failure when any of ``k`` orthogonal linear states fails (``u_j > beta``, the
+    first ``k`` axes): ``P = 1 - (1 - Phi(-beta))^k``; its design points ``beta e_j``."""
+    beta = -ndtri(p_each)
+    exact = float(-np.expm1(k * np.log1p(-ndtr(-beta))))
+    mu = np.zeros((k, D))
+    mu[np.arange(k), np.arange(k)] = beta
+    return (lambda u: np.max(u[:, :k], axis=1)), beta, exact, mu
+
+
+def design_points(case: str) -> np.ndarray:
+    """The design points of the cases of tests/test_subset.py: ``beta a`` for the linear
+    states, one per branch of the series system."""
+    _, beta, _ = CASES[case]
+    if case.startswith("linear"):
+        return beta * np.ones((1, D)) / np.sqrt(D)
+    a = np.zeros((2, D))
+    a[0, : D // 2] = 1 / np.sqrt(D // 2)
+    a[1, D // 2 :] = 1 / np.sqrt(D - D // 2)
+    return beta * a
+
+
+SAMPLES = 400
+STUDIES = {
+    **{c: (*CASES[c], design_points(c)) for c in ("linear_1e-6", "series_7e-6")},
+    # One component per place along a window: 127 places, 1e-6 in all.
+    "union_127": union(127, 1e-6 / 127),
+}
+
+
+@pytest.mark.parametrize("case", list(STUDIES))
+def test_mixture_sampling_is_unbiased_and_states_its_scatter(case):
+    g, t, exact, mu = STUDIES[case]
+    family = mixture.Family.equal(mu)
+    estimates, covs = [], []
+    for run in range(RUNS):
+        p, cov, _ = mixture.run(g, family, t, SAMPLES, seed=run, batch=100)
+        estimates.append(p)
+        covs.append(cov)
+    assert_unbiased_with_its_scatter(estimates, covs, exact)
+
+
+def test_a_family_off_the_design_points_stays_unbiased():
+    """Centres at 0.8 of the design points' distance, and one centre for the two branches
+    of the series system (its other branch reached only by the mixture's tails): the
+    estimate is unbiased for any family, only less efficient."""
+    g, t, exact, mu = STUDIES["linear_1e-6"]
+    p, cov, _ = mixture.run(g, mixture.Family.equal(0.8 * mu), t, 4000, seed=7)
+    assert abs(p - exact) < 3 * cov * p and cov < 0.2
+    g, t, exact, mu = STUDIES["series_7e-6"]
+    half = mixture.Family(mu, np.array([0.9, 0.1]))
+    p, cov, _ = mixture.run(g, half, t, 4000, seed=8)
+    assert abs(p - exact) < 3 * cov * p
+
+
+def test_samples_are_the_same_in_any_batch_and_resume_where_they_stopped():
+    g, t, _, mu = STUDIES["union_127"]
+    family = mixture.Family.equal(mu)
+    whole = mixture.run(g, family, t, 50, seed=3, batch=50)
+    small = mixture.run(g, family, t, 50, seed=3, batch=7)
+    assert whole[:2] == small[:2]
+    np.testing.assert_array_equal(np.stack(whole[2]["u"]), np.stack(small[2]["u"]))
+    part = mixture.run(g, family, t, 20, seed=3, batch=7)[2]
+    resumed = mixture.run(g, family, t, 50, seed=3, batch=7, done=part)
+    assert resumed[:2] == whole[:2]
+
+
+def test_weights_are_the_exact_density_ratio():
+    """``phi(u) / q(u)`` against the densities computed directly (two components)."""
+    mu = np.array([[1.0, 0.0, 2.0], [0.0, -1.0, 0.5]])
+    family = mixture.Family(mu, np.array([0.3, 0.7]))
+    u = np.random.default_rng(0).standard_normal((5, 3))
+
+    def phi(x):
+        return np.exp(-0.5 * np.sum(x * x, axis=-1)) / (2 * np.pi) ** 1.5
+
+    q = 0.3 * phi(u - mu[0]) + 0.7 * phi(u - mu[1])
+    np.testing.assert_allclose(np.exp(family.log_weight(u)), phi(u) / q, rtol=1e-12)

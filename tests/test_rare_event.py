@@ -189,6 +189,11 @@ def test_the_mixture_method_writes_a_runs_files_and_resumes(tmp_path, capsys):
     w = np.where(samples["y"] > 0.65, np.exp(samples["log_weight"]), 0.0)
     assert table["probability"].iloc[-1] == pytest.approx(w.mean(), rel=1e-12)
     assert table["answer"].iloc[-1] == (ESTIMATE if w.any() else importance.NO_FAILURE)
+    from test_recording import read_rrd
+
+    data, blueprint = read_rrd(tmp_path / "recording.rrd")
+    assert {"/estimate", "/summary", "/records/2/contact_force"} <= set(data)
+    assert "running estimate (log P)" in "\n".join(blueprint)
     # More samples: the stored eight are kept and four more drawn after them.
     more = mixture_run("rare_event.samples=12")
     assert len(more.samples) == 12

@@ -271,7 +271,7 @@ def run(scenario, run_dir, progress: bool = True, report: bool = True) -> Result
     if report:
         record_passages(run_dir, scenario, evaluate, result.picks())
         write_report(run_dir, result, scenario.outputs.description)
-        write_recording(run_dir, result, "estimate")
+        write_recording(run_dir, result, "estimate", "running estimate (log P)")
     return result
 
 
@@ -282,7 +282,7 @@ def summarise(run_dir) -> str:
     result = Result.load(run_dir)
     result.save(run_dir)
     write_report(run_dir, result, Outputs.stored(run_dir).description)
-    write_recording(run_dir, result, "estimate")
+    write_recording(run_dir, result, "estimate", "running estimate (log P)")
     return result.lines(run_dir)
 
 

@@ -767,11 +767,13 @@ def probability_band(curve: pd.DataFrame, confidence: float):
     return np.array([b[0] for b in band]), np.array([b[1] for b in band])
 
 
-def write_recording(run_dir, result, figure: str = "exceedance") -> Path:
+def write_recording(run_dir, result, figure: str = "exceedance",
+                    title: str = "exceedance curve (log P)") -> Path:  # fmt: skip
     """``recording.rrd`` of a rare-event run (``result``: either method's): its recorded
     passages (``picks``: label -> (description, u)), opening on the most probable
-    failure, the report's figure ``figure`` (the exceedance curve of subset simulation,
-    the mixture's running estimate) and the answer (``summary``)."""
+    failure, the report's figure ``figure`` (its view named ``title``: the exceedance
+    curve of subset simulation, the mixture's running estimate) and the answer
+    (``summary``)."""
     run_dir = Path(run_dir)
     settings, table, picks = result.settings, result.table(), result.picks()
     store = Store.open(run_dir)
@@ -793,9 +795,9 @@ def write_recording(run_dir, result, figure: str = "exceedance") -> Path:
         rec.log("summary", text_document("\n".join(lines)), static=True)
 
     recorded = sorted(records)
-    title = picks[recorded[0]][0].split(":")[0] if recorded else None
-    curve = rrb.Spatial2DView(origin=figure, name=f"{figure} (log P)")
-    blueprint = study_blueprint(recorded, frames, samples, [], scene, title, [curve])
+    opening = picks[recorded[0]][0].split(":")[0] if recorded else None
+    curve = rrb.Spatial2DView(origin=figure, name=title)
+    blueprint = study_blueprint(recorded, frames, samples, [], scene, opening, [curve])
     return save_recording(run_dir / "recording.rrd", log, blueprint)
 
 

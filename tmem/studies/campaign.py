@@ -24,6 +24,7 @@ into ``RUNS``.
 
 from __future__ import annotations
 
+import argparse
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -228,3 +229,20 @@ def _seconds(run_dir: Path) -> float:
 def _add_seconds(run_dir: Path, seconds: float) -> None:
     total = round(_seconds(run_dir) + seconds, 1)
     atomic_write(run_dir / TIMING, lambda p: p.write_text(f"seconds: {total}\n"))
+
+
+def arguments(description: str, here: Path) -> argparse.ArgumentParser:
+    """The command line of an experiment's campaign: ``--runs`` (its points' runs,
+    ``here/runs`` by default) and ``--out`` (where its results go, ``here``); the rest of
+    the line is overrides after every point's (``parse_known_args``)."""
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--runs", type=Path, default=here / "runs", help="the points' runs")
+    parser.add_argument("--out", type=Path, default=here, help="where the results go")
+    return parser
+
+
+def write_results(out: Path, lines: list[str]) -> None:
+    """An experiment's ``results.md`` (its analysis' ``lines``), printed too."""
+    text = "\n".join(lines) + "\n"
+    (Path(out) / "results.md").write_text(text)
+    print(text, end="")

@@ -162,3 +162,26 @@ def test_train_command_runs(tmp_path):
     assert ranking["change_over_range"].notna().all()
     for name in ("train.png", "ranking.png"):
         assert (tmp_path / name).stat().st_size > 0
+
+
+@pytest.mark.parametrize(
+    "experiment, overrides",
+    [("mixture", ["--only", "mx_short_045,ss_070", "rare_event.max_levels=3"]),
+     ("per_km", ["rare_event.max_levels=2"])],
+)  # fmt: skip
+def test_rare_event_campaigns_run_and_tabulate(tmp_path, experiment, overrides):
+    """experiments/mixture (its rare-event points: the extra rare_event.* keys would be
+    refused by its plain one) and experiments/per_km on a 2 m window with a few passages
+    a run: every point runs and the analysis writes its table."""
+    command = [sys.executable, str(ROOT / f"experiments/{experiment}/run.py"), "--runs",
+               str(tmp_path / "runs"), "--out", str(tmp_path), *overrides,
+               "simulation.travel=2", "rare_event.samples=8", "rare_event.n_per_level=20",
+               *TINY[3:]]  # fmt: skip
+    proc = subprocess.run(command, capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr
+    table = pd.read_csv(tmp_path / "results.csv")
+    points = overrides[1] if experiment == "mixture" else "km_subset,m20_mixture,m150_mixture"
+    assert set(table["point"]) == set(points.split(","))
+    assert (tmp_path / "results.md").read_text().startswith("# ")
+    if experiment == "mixture":  # the subset run's chains: a row per level after the first
+        assert len(pd.read_csv(tmp_path / "chains.csv")) >= 1

@@ -170,9 +170,9 @@ MIXTURE = [*TINY, "+study=rare_event", "speed_kmh=400", "irregularity.amplitudes
 
 
 def test_the_mixture_method_writes_a_runs_files_and_resumes(tmp_path, capsys):
-    def mixture_run(*overrides):
+    def mixture_run(*overrides, report=True):
         scenario = Scenario.from_config(tmem.load_config([*MIXTURE, *overrides]))
-        return rare_event.run(scenario, tmp_path, progress=False)
+        return rare_event.run(scenario, tmp_path, progress=False, report=report)
 
     result = mixture_run()
     for name in ("rare_event.csv", "report.md", "recording.rrd", "figures/estimate.png",
@@ -194,8 +194,9 @@ def test_the_mixture_method_writes_a_runs_files_and_resumes(tmp_path, capsys):
     data, blueprint = read_rrd(tmp_path / "recording.rrd")
     assert {"/estimate", "/summary", "/records/2/contact_force"} <= set(data)
     assert "running estimate (log P)" in "\n".join(blueprint)
-    # More samples: the stored eight are kept and four more drawn after them.
-    more = mixture_run("rare_event.samples=12")
+    # More samples: the stored eight are kept and four more drawn after them (the report
+    # and recording left to summarise, which rebuilds them from the stored run).
+    more = mixture_run("rare_event.samples=12", report=False)
     assert len(more.samples) == 12
     pd.testing.assert_frame_equal(more.samples.iloc[:8], samples, check_dtype=False)
     # Rebuilt from the stored samples and family, with no engine: the same answer.

@@ -60,6 +60,8 @@ SCALES = np.linspace(0.7, 1.4, 8)
 MIXTURE_RESUME_FREE = (*RESUME_FREE, "record", "n_realisations", "rare_event.compare",
                        "rare_event.max_levels", "rare_event.samples")  # fmt: skip
 NO_FAILURE = "no failure"
+#: The report's figure the recording shows, and its view's name.
+FIGURE = ("estimate", "running estimate (log P)")
 
 
 def check_resumable(run_dir: Path, config: dict) -> None:
@@ -271,7 +273,7 @@ def run(scenario, run_dir, progress: bool = True, report: bool = True) -> Result
     if report:
         record_passages(run_dir, scenario, evaluate, result.picks())
         write_report(run_dir, result, scenario.outputs.description)
-        write_recording(run_dir, result, "estimate", "running estimate (log P)")
+        write_recording(run_dir, result, *FIGURE)
     return result
 
 
@@ -282,7 +284,7 @@ def summarise(run_dir) -> str:
     result = Result.load(run_dir)
     result.save(run_dir)
     write_report(run_dir, result, Outputs.stored(run_dir).description)
-    write_recording(run_dir, result, "estimate", "running estimate (log P)")
+    write_recording(run_dir, result, *FIGURE)
     return result.lines(run_dir)
 
 

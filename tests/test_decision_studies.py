@@ -10,6 +10,8 @@ import pytest
 from shapes import TINY
 
 from tmem.scenario import Statistics
+from tmem.studies import importance
+from tmem.studies.rare_event import Settings
 from tmem.studies.sobol import Design
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -59,12 +61,35 @@ def test_crossing_interpolates_log_p_and_brackets_a_bound():
     assert ps.refinements(rows, gap=30.0) == []
 
 
+def test_permissible_speed_picks_the_mixture_where_it_applies_and_states_no_failure():
+    """The mixture for the Gaussian qualities, subset simulation for the fixed amplitudes
+    (or for all with --method subset); a mixture run with no failing sample is a row of
+    its own, with no estimate and no upper end."""
+    ps = study("permissible_speed")
+    args = ps.argparse.Namespace(method="mixture", samples=500, n=2000, levels=7)
+    for quality, amplitudes in ps.QUALITIES.items():
+        gaussian = "irregularity.amplitudes=gaussian" in amplitudes
+        chosen = ps.method(quality, args)
+        assert ("rare_event.method=mixture" in chosen) == gaussian
+        assert ("rare_event.n_per_level=2000" in chosen) == (not gaussian)
+    args.method = "subset"
+    assert all("rare_event.method=subset" in ps.method(q, args) for q in ps.QUALITIES)
+    settings = Settings("unloading_rate", 0.6, 0.1, 0, 0, None, method="mixture", samples=3)
+    samples = pd.DataFrame({"y": [0.1, 0.2, 0.3], "log_weight": [-1.0, -2.0, -3.0]})
+    result = importance.Result(settings, 0.95, samples, {"passages": 96})
+    row = ps.answer(result)
+    assert row["method"] == "mixture" and row["answer"] == "no failure"
+    assert np.isnan(row["P"]) and np.isnan(row["ci_high"]) and row["ci_low"] == 0.0
+    assert row["evaluations"] == 99
+
+
 def test_permissible_speed_command_runs_and_resumes(tmp_path, capfd):
-    """One quality, two speeds, 20 passages a level on a 2 m window (where the rate is
-    high: the limit is 0.95), the tables and the figure; the same command again finds
-    every run finished and computes nothing."""
-    args = ("--n", "20", "--levels", "2", "--limit", "0.95", "--speeds", "200,250",
-            "--qualities", "chinese_63.2", "--refine", "0", "--below", "0", "--quiet")  # fmt: skip
+    """One quality, two speeds, subset simulation with 20 passages a level on a 2 m
+    window (where the rate is high: the limit is 0.95), the tables and the figure; the
+    same command again finds every run finished and computes nothing."""
+    args = ("--method", "subset", "--n", "20", "--levels", "2", "--limit", "0.95",
+            "--speeds", "200,250", "--qualities", "chinese_63.2", "--refine", "0",
+            "--below", "0", "--quiet")  # fmt: skip
     command("permissible_speed", tmp_path, *args)
     first = capfd.readouterr().out
     assert "P = " in first

@@ -1,18 +1,22 @@
 """Permissible speed by track quality: P(unloading rate > 0.6) per passage against speed,
-by subset simulation, and the speed at which it crosses 1e-4 and 1e-6.
+and the speed at which it crosses 1e-4 and 1e-6.
 
-For each track quality (``QUALITIES``) the subset runs go down the speeds from 400 km/h
-and stop below the first speed whose upper 95 % bound is under the lowest target: the
-probability grows with speed (experiments/speed), so the slower speeds only add cost.
-Each run is a ``+study=rare_event`` point of a campaign run in this process
+Each quality's probability comes from importance sampling about the design points
+(``rare_event.method=mixture``, ``--samples`` passages a run) where its amplitudes are
+Gaussian, and from subset simulation (``--n`` passages a level) for the thesis's fixed
+amplitudes, where the mixture does not apply; ``--method subset`` uses subset simulation
+for every quality. For each track quality (``QUALITIES``) the runs go down the speeds
+from 400 km/h and stop below the first speed whose upper 95 % bound is under the lowest
+target: the probability grows with speed (experiments/speed), so the slower speeds only
+add cost. Each run is a ``+study=rare_event`` point of a campaign run in this process
 (:mod:`tmem.studies.campaign`), in its own directory under ``runs/`` beside this file
-(not in git; resumable level by level: rerun the command). Then it writes here
-``probability.csv`` (one row per quality and speed), ``crossings.csv`` (the speed per
-quality and target, with its interval) and ``permissible_speed.png``.
+(not in git; resumable: rerun the command). Then it writes here ``probability.csv`` (one
+row per quality and speed), ``crossings.csv`` (the speed per quality and target, with
+its interval) and ``permissible_speed.png``.
 
     python experiments/permissible_speed/run.py                  # the study, resumable
     python experiments/permissible_speed/run.py --report         # tables of finished runs
-    python experiments/permissible_speed/run.py --n 20 --speeds 300,400 \\
+    python experiments/permissible_speed/run.py --samples 32 --speeds 300,400 \\
         --runs /tmp/ps --out /tmp/ps simulation.travel=2         # a look
 """
 
@@ -31,7 +35,8 @@ import pandas as pd  # noqa: E402
 
 from tmem.store import read_config  # noqa: E402
 from tmem.studies import campaign  # noqa: E402
-from tmem.studies.rare_event import AT_LEAST_HALF, BOUND, Result  # noqa: E402
+from tmem.studies.importance import NO_FAILURE  # noqa: E402
+from tmem.studies.rare_event import AT_LEAST_HALF, BOUND  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 #: Track quality -> its irregularity overrides: Gaussian amplitudes (SPEC 6), and the
@@ -58,17 +63,27 @@ WINDOW = ["simulation.travel=20"]
 KM = 1000.0  # m: P per km ~ (KM / window) P for P << 1, the window a run's own
 
 
+def method(quality: str, args) -> list[str]:
+    """The rare-event method of a quality's runs: the mixture (``args.samples`` passages)
+    where its amplitudes are Gaussian and ``args.method`` asks for it, else subset
+    simulation (``args.n`` a level, at most ``args.levels`` levels)."""
+    if args.method == "mixture" and "irregularity.amplitudes=gaussian" in QUALITIES[quality]:
+        return ["rare_event.method=mixture", f"rare_event.samples={args.samples}"]
+    return ["rare_event.method=subset", f"rare_event.n_per_level={args.n}",
+            f"rare_event.max_levels={args.levels}"]  # fmt: skip
+
+
 def overrides(quality: str, speed: float, args, extra: list[str]) -> list[str]:
     return [*QUALITIES[quality], f"speed_kmh={speed}", *WINDOW, "+study=rare_event",
             "rare_event.metric=unloading_rate", f"rare_event.threshold={args.limit}",
-            f"rare_event.n_per_level={args.n}", f"rare_event.max_levels={args.levels}",
-            *extra]  # fmt: skip
+            *method(quality, args), *extra]  # fmt: skip
 
 
-def answer(result: Result) -> dict:
-    """A run's answer as a row: the estimate where the threshold was reached; else only
-    its upper bound (``P`` NaN, ``ci_low`` 0); where the limit lies below level 0's
-    median, ``P >= 0.5`` (``P`` 0.5, interval [0.5, 1])."""
+def answer(result) -> dict:
+    """A run's answer as a row, with its method: the estimate where the threshold was
+    reached; else only its upper bound (``P`` NaN, ``ci_low`` 0); where the limit lies
+    below level 0's median, ``P >= 0.5`` (``P`` 0.5, interval [0.5, 1]); where no
+    mixture sample failed, nothing (``P`` and ``ci_high`` NaN, ``ci_low`` 0)."""
     a = result.answer
     row = {"answer": "estimate", "P": a.probability, "cov": a.cov, "ci_low": a.ci_low,
            "ci_high": a.ci_high}  # fmt: skip
@@ -76,7 +91,9 @@ def answer(result: Result) -> dict:
         row.update(answer="below", P=np.nan, cov=np.nan, ci_low=0.0)
     elif a.state == AT_LEAST_HALF:
         row.update(answer="at least", P=0.5, cov=np.nan, ci_low=0.5, ci_high=1.0)
-    return {**row, "evaluations": a.evaluations}
+    elif a.state == NO_FAILURE:
+        row.update(answer="no failure", P=np.nan, cov=np.nan, ci_low=0.0, ci_high=np.nan)
+    return {"method": result.settings.method, **row, "evaluations": a.evaluations}
 
 
 def run_one(quality: str, speed: float, args, extra: list[str]) -> dict:
@@ -238,7 +255,14 @@ def main(argv: list[str]) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=Path, default=HERE / "runs")
     parser.add_argument("--out", type=Path, default=HERE, help="where the tables go")
-    parser.add_argument("--n", type=int, default=500, help="subset simulation's N per level")
+    parser.add_argument(
+        "--method",
+        choices=("mixture", "subset"),
+        default="mixture",
+        help="for the Gaussian qualities (fixed amplitudes: subset)",
+    )
+    parser.add_argument("--samples", type=int, default=500, help="the mixture's passages")
+    parser.add_argument("--n", type=int, default=2000, help="subset simulation's N per level")
     parser.add_argument("--limit", type=float, default=LIMIT, help="of the unloading rate")
     parser.add_argument("--levels", type=int, default=7, help="rare_event.max_levels")
     parser.add_argument("--qualities", default=",".join(QUALITIES))
@@ -259,7 +283,7 @@ def main(argv: list[str]) -> None:
             for speed in (*speeds, *(v for v in BELOW if v < speeds[-1] and args.below)):
                 mine.append({"quality": quality, "speed_kmh": speed,
                              **run_one(quality, speed, args, extra)})  # fmt: skip
-                if mine[-1]["ci_high"] < min(TARGETS):
+                if mine[-1]["ci_high"] < min(TARGETS) or mine[-1]["answer"] == "no failure":
                     break  # slower speeds have lower P still
             for _ in range(args.refine):
                 for speed in refinements(pd.DataFrame(mine), args.gap):

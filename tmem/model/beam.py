@@ -67,14 +67,16 @@ class Section:
 def shape_functions(xi, le, om):
     """IIE shape functions at local coordinates ``xi``, in elements of length ``le`` (m)
     with shear parameter ``om``: numbers, or arrays of ``xi``'s length (one element per
-    point).
+    point), or one ``xi`` in elements of an array of lengths.
 
     Returns ``(Ny, Np, dNy, dNp)``, each of shape ``(len(xi), 4)``: deflection and rotation
     interpolation and their derivatives with respect to ``r`` (1/m).
     """
     xi = np.atleast_1d(np.asarray(xi, dtype=float))
     per_point = np.asarray(le, dtype=float)[..., None]  # le as a column, for the stacks
-    s = (1.0 / (1.0 + np.asarray(om, dtype=float)))[..., None]
+    # om to the points' shape, so that every entry below has it (Euler-Bernoulli's om is 0).
+    om = np.broadcast_to(np.asarray(om, dtype=float), np.broadcast_shapes(xi.shape, np.shape(le)))
+    s = (1.0 / (1.0 + om))[..., None]
     x2 = xi * xi
     x3 = x2 * xi
     ny = np.stack(
@@ -144,17 +146,25 @@ class LayerMatrices:
     convective: np.ndarray
 
 
-def layer_integrands(section: Section, xi: float, le: float) -> LayerMatrices:
-    """The integrands of :class:`LayerMatrices` at one local coordinate ``xi`` (per m)."""
-    ny, npsi, dny, dnp = (f[0] for f in shape_functions(xi, le, section.omega(le)))
+def layer_integrands(section: Section, xi: float, le) -> LayerMatrices:
+    """The integrands of :class:`LayerMatrices` at one local coordinate ``xi`` (per m), in
+    an element of length ``le`` (m) or in each of an array of them (``[..., 4, 4]``)."""
+    le = np.asarray(le, dtype=float)
+    ny, npsi, dny, dnp = (f.reshape(le.shape + (4,))
+                          for f in shape_functions(xi, le, section.omega(le)))  # fmt: skip
     ra, ri, ei, kga = section.rho_a, section.rho_i, section.ei, section.kga
     shear = dny - npsi
     return LayerMatrices(
-        mass=ra * np.outer(ny, ny) + ri * np.outer(npsi, npsi),
-        gyro=ra * np.outer(ny, dny) + ri * np.outer(npsi, dnp),
-        stiffness=ei * np.outer(dnp, dnp) + kga * np.outer(shear, shear),
-        convective=ra * np.outer(dny, dny) + ri * np.outer(dnp, dnp),
+        mass=ra * _outer(ny, ny) + ri * _outer(npsi, npsi),
+        gyro=ra * _outer(ny, dny) + ri * _outer(npsi, dnp),
+        stiffness=ei * _outer(dnp, dnp) + kga * _outer(shear, shear),
+        convective=ra * _outer(dny, dny) + ri * _outer(dnp, dnp),
     )
+
+
+def _outer(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.outer`` of the last axes (its bits), over any leading ones."""
+    return a[..., :, None] * b[..., None, :]
 
 
 def layer_matrices(section: Section, le: float) -> LayerMatrices:

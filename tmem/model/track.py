@@ -197,25 +197,31 @@ class Track:
         return idx[idx >= 0]
 
     # -- assembly ---------------------------------------------------------------------
-    def element_matrices(self, le: float):
-        """Phase-independent 12x12 element matrices ``(M, C, K)`` for length ``le`` (SI):
-        beams with their moving-frame terms and the continuous supports, integrated point
-        by point (the summation order every engine's matrices share)."""
+    def element_matrices(self, lengths) -> np.ndarray:
+        """Phase-independent 12x12 element matrices ``[len(lengths), 3, 12, 12]`` (``M``,
+        ``C``, ``K``; SI) of elements of the given lengths (m): beams with their
+        moving-frame terms and the continuous supports, integrated point by point (the
+        summation order every engine's matrices share). Elementwise over the lengths:
+        each element's matrices have the bits a length on its own gets."""
         V = self.speed
-        m, c, k = np.zeros((3, 12, 12))
+        le = np.atleast_1d(np.asarray(lengths, dtype=float))
+        m, c, k = np.zeros((3, len(le), 12, 12))
         supports = self.params.continuous_supports()
-        for xi, w in zip(*gauss(le)):
+        points, weights = gauss(le[:, None])  # weights [len(le), points]
+        for q, xi in enumerate(points):
+            w = weights[:, q, None, None]
             for layer, section in enumerate(self.params.sections):
                 lm = layer_integrands(section, xi, le)
                 ix = np.ix_(_layer_slice(layer), _layer_slice(layer))
-                m[ix] += w * lm.mass
-                c[ix] += w * (-2.0 * V * lm.gyro)
-                k[ix] += w * (lm.stiffness - V * V * lm.convective)
+                m[:, ix[0], ix[1]] += w * lm.mass
+                c[:, ix[0], ix[1]] += w * (-2.0 * V * lm.gyro)
+                k[:, ix[0], ix[1]] += w * (lm.stiffness - V * V * lm.convective)
             for upper, lower, support in supports:
-                d, dd = (a[0] for a in self._relative(upper, lower, xi, le))
-                c += ((w * support.c) * d)[:, None] * d
-                k += w * ((support.k * d)[:, None] * d - ((support.c * V) * d)[:, None] * dd)
-        return m, c, k
+                d, dd = self._relative(upper, lower, xi, le)
+                c += ((w[:, 0] * support.c) * d)[:, :, None] * d[:, None, :]
+                k += w * ((support.k * d)[:, :, None] * d[:, None, :]
+                          - ((support.c * V) * d)[:, :, None] * dd[:, None, :])  # fmt: skip
+        return np.stack([m, c, k], axis=1)
 
     def _relative(self, upper: int, lower: int | None, xi, le):
         """Relative deflection ``D = N_upper - N_lower`` and ``D'`` as 12-vectors
@@ -233,7 +239,7 @@ class Track:
 
     def _assemble_constant(self):
         lengths, which = np.unique(self.lengths, return_inverse=True)
-        blocks = np.array([self.element_matrices(float(le)) for le in lengths])
+        blocks = self.element_matrices(lengths)
         #: ``[3, n_elements, 12, 12]``: M, C and K of every element without the pads.
         self.element_blocks = blocks[which.ravel()].transpose(1, 0, 2, 3)
         elements = np.arange(self.n_elements)

@@ -20,10 +20,10 @@ RARE = [*TINY, "+study=rare_event", "speed_kmh=400", "rare_event.metric=contact_
 pytestmark = pytest.mark.xdist_group("rare_event")
 
 
-def study(run_dir, *overrides, progress=False):
+def study(run_dir, *overrides, progress=False, report=True):
     """The run's levels table (``rare_event.csv``); its result is ``Result.load``."""
     scenario = Scenario.from_config(tmem.load_config([*RARE, *overrides]))
-    return rare_event.run(scenario, run_dir, progress=progress).table()
+    return rare_event.run(scenario, run_dir, progress=progress, report=report).table()
 
 
 @pytest.fixture(scope="module")
@@ -119,7 +119,8 @@ def test_an_interrupted_run_resumes_to_the_same_bits_on_one_thread(whole, tmp_pa
         "level_01.npz",
     ]
     monkeypatch.setattr(subset, "grow_level", grow)
-    resumed = study(tmp_path, "solver.threads=1")
+    # Its report's passages are left out: they would compile one more one-thread engine.
+    resumed = study(tmp_path, "solver.threads=1", report=False)
     # Killed after level 1 and resumed, on one thread: the answer of the whole run on all.
     pd.testing.assert_frame_equal(resumed, whole[1], check_exact=True)
     same = pd.read_parquet(tmp_path / "samples.parquet")
@@ -166,7 +167,7 @@ def test_bad_rare_event_input_is_one_line(refused, tmp_path, override, message):
 #: recorded without layer profiles (frames=0: the recording draws no moving track).
 MIXTURE = [*TINY, "+study=rare_event", "speed_kmh=400", "irregularity.amplitudes=gaussian",
            "rare_event.method=mixture", "rare_event.threshold=0.65",
-           "rare_event.samples=8", "frames=0"]  # fmt: skip
+           "rare_event.samples=8"]  # fmt: skip
 
 
 def test_the_mixture_method_writes_a_runs_files_and_resumes(tmp_path, capsys):

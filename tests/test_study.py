@@ -136,7 +136,8 @@ def test_engine_kept_for_the_next_scenario_takes_any_vehicle_and_support():
 
     one_car = scenario()
     cases = {
-        "three cars": scenario("vehicle.cars=3", "vehicle.coupler_k=2e6"),
+        # The train of tests/test_batched.py (its engine's shape: compiled once).
+        "three cars": scenario("vehicle.cars=3", "vehicle.coupler_k=2e6", "vehicle.coupler_c=2e4"),
         "moving loads": scenario("vehicle=moving_load", "vehicle.positions=[0,2.5]",
                                  "vehicle.forces=[70e3,60e3]"),
     }  # fmt: skip

@@ -289,12 +289,13 @@ class Track:
         e, c, k = self.pad_blocks(t)
         return self._scatter(e, c), self._scatter(e, k)
 
-    def load_probes(self, t: float) -> list[LoadProbes]:
+    def load_probes(self, t: float, supports: bool = True) -> list[LoadProbes]:
         """Where the designer's loads are read at time ``t`` (SPEC 7), one
         :class:`LoadProbes` per group of :data:`tmem.metrics.LOAD_METRICS`: every pad at
         its position (N; smeared pads: the law times ``Ls`` at every element's midpoint),
         the mortar and the subgrade at every element's midpoint, as line loads divided by
-        ``mortar_width`` and ``subgrade_width`` (Pa)."""
+        ``mortar_width`` and ``subgrade_width`` (Pa). ``supports=False``: the pads only
+        (the mortar's and subgrade's probes do not depend on ``t``)."""
         p = self.params
         mid = np.arange(self.n_elements)
         half = np.full(self.n_elements, 0.5)
@@ -305,7 +306,7 @@ class Track:
             pads = (e, (r - self.nodes[e]) / self.lengths[e], p.pad, 1.0)
         groups = [(0, 1, *pads), (1, 2, mid, half, p.mortar, p.mortar_width),
                   (2, None, mid, half, p.subgrade, p.subgrade_width)]  # fmt: skip
-        return [self._probes(*g) for g in groups]
+        return [self._probes(*g) for g in groups[: 3 if supports else 1]]
 
     def _probes(self, upper, lower, elements, xi, support: Support, width: float) -> LoadProbes:
         """Compressive load ``-(k D + c DD/Dt) / width`` of ``support`` between layers

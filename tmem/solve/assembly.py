@@ -21,10 +21,21 @@ WIDTH = 2 * BW + 1
 
 def band_matrices(track: Track, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(M, C(t), K(t))`` of ``track`` in band storage over the free DOFs."""
-    blocks = track.element_blocks.copy()
+    return (band_mass(track), *band_damping_stiffness(track, t))
+
+
+def band_mass(track: Track) -> np.ndarray:
+    """``M`` of ``track`` in band storage over the free DOFs (no pad carries mass)."""
+    return restrict_band(gather(track.element_blocks[0]), track.free)
+
+
+def band_damping_stiffness(track: Track, t: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(C(t), K(t))`` of ``track`` in band storage over the free DOFs: each element's
+    pad added to its block before the blocks are gathered."""
+    blocks = track.element_blocks[1:].copy()
     e, c_pad, k_pad = track.pad_blocks(t)
-    blocks[1, e] += c_pad
-    blocks[2, e] += k_pad
+    blocks[0, e] += c_pad
+    blocks[1, e] += k_pad
     return tuple(restrict_band(gather(b), track.free) for b in blocks)
 
 

@@ -40,7 +40,14 @@ from tmem.metrics import LOAD_METRICS, Reductions, metrics_from_reductions
 from tmem.model import Model
 from tmem.model.track import DOFS_PER_NODE, LAYERS
 from tmem.result import CARBODY, SERIES, Result
-from tmem.solve.assembly import BW, band_matrices, band_matvec, banded_lu, solve_band
+from tmem.solve.assembly import (
+    BW,
+    band_damping_stiffness,
+    band_mass,
+    band_matvec,
+    banded_lu,
+    solve_band,
+)
 from tmem.solve.equilibrium import static_equilibrium
 from tmem.solve.newton import newton_change
 from tmem.solve.plan import NEWMARK_BETA, Plan
@@ -186,10 +193,10 @@ class BatchedEngine:
         plan = self.plan
         track = model.track
         n = track.n_dof
-        bands = [band_matrices(track, plan.time(q)) for q in range(plan.n_phases)]
-        M = bands[0][0]
-        C = np.stack([b[1] for b in bands])
-        A = np.stack([b[2] + plan.a0 * M + plan.a1 * b[1] for b in bands])
+        M = band_mass(track)
+        bands = [band_damping_stiffness(track, plan.time(q)) for q in range(plan.n_phases)]
+        C = np.stack([b[0] for b in bands])
+        A = np.stack([b[1] + plan.a0 * M + plan.a1 * b[0] for b in bands])
         host = {}
         lu_offsets, host["lu_diagonals"] = diagonals(banded_lu(A), self.period)
         m_offsets, host["m_diagonals"] = diagonals(M, self.period)
@@ -228,7 +235,7 @@ class BatchedEngine:
         Z0, F0 = static_equilibrium(model)
         bf0 = model.B @ F0
         host["g_track"] = np.stack(
-            [bf0[:n] + band_matvec(bands[0][2] - b[2], Z0[:n]) for b in bands]
+            [bf0[:n] + band_matvec(bands[0][1] - b[1], Z0[:n]) for b in bands]
         )
         host["z0_track"] = Z0[:n]
         layer = np.full(n, -1)
@@ -261,17 +268,18 @@ class BatchedEngine:
         per phase (``pad_valid`` 0 pads out the phases with fewer pads), the mortar's and
         the subgrade's (phase-independent) with the index of their group."""
         plan = self.plan
-        phases = [track.load_probes(plan.time(q)) for q in range(plan.n_phases)]
-        most = max(len(g[0].dofs) for g in phases)
+        phases = [track.load_probes(plan.time(q), supports=False)[0]
+                  for q in range(plan.n_phases)]  # fmt: skip
+        most = max(len(pads.dofs) for pads in phases)
         out = {name: np.zeros((plan.n_phases, most, 8))
                for name in ("pad_dofs", "pad_disp", "pad_vel")}  # fmt: skip
         out["pad_valid"] = np.zeros((plan.n_phases, most))
-        for q, (pads, *_) in enumerate(phases):
+        for q, pads in enumerate(phases):
             n = len(pads.dofs)
             out["pad_dofs"][q, :n], out["pad_disp"][q, :n], out["pad_vel"][q, :n] = (
                 pads.dofs, pads.disp, pads.vel)  # fmt: skip
             out["pad_valid"][q, :n] = 1
-        supports = phases[0][1:]
+        supports = track.load_probes(plan.time(0))[1:]
         out["support_dofs"] = np.concatenate([g.dofs for g in supports])
         out["support_disp"] = np.concatenate([g.disp for g in supports])
         out["support_vel"] = np.concatenate([g.vel for g in supports])

@@ -202,9 +202,10 @@ def figure(table: pd.DataFrame, path: Path) -> None:
         g = g.sort_values("speed_kmh")
         colour = f"C{k}"
         est = g[g["answer"] == "estimate"]
+        methods = ", ".join(sorted(set(g["method"])))
         ax.errorbar(est["speed_kmh"], est["P"], yerr=[est["P"] - est["ci_low"],
                     est["ci_high"] - est["P"]], color=colour, marker="o", ms=4, capsize=3,
-                    label=quality.replace("_", " "))  # fmt: skip
+                    label=f"{quality.replace('_', ' ')} ({methods})")  # fmt: skip
         below, half = g[g["answer"] == "below"], g[g["answer"] == "at least"]
         ax.plot(below["speed_kmh"], below["ci_high"], "v", color=colour, ms=6, mfc="none")
         ax.plot(half["speed_kmh"], half["P"], "^", color=colour, ms=6, mfc="none")
@@ -213,9 +214,10 @@ def figure(table: pd.DataFrame, path: Path) -> None:
     ax.set_yscale("log")
     ax.set_xlabel("speed (km/h)")
     ax.set_ylabel(f"P(unloading rate > {LIMIT}) per 20 m passage")
-    ax.set_title(
-        "open: upper 95 % bound where the limit was beyond the levels (v), P >= 0.5 (^)", fontsize=9
-    )
+    marks = {"below": "upper 95 % bound where the limit was beyond the levels (v)",
+             "at least": "P >= 0.5 (^)"}  # fmt: skip
+    shown = [text for answer, text in marks.items() if (table["answer"] == answer).any()]
+    ax.set_title(("open: " + ", ".join(shown)) if shown else "95 % intervals", fontsize=9)
     ax.legend(fontsize=8, loc="upper left")
     ax.grid(True, which="both", alpha=0.3)
     fig.tight_layout()

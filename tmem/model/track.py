@@ -289,24 +289,31 @@ class Track:
         e, c, k = self.pad_blocks(t)
         return self._scatter(e, c), self._scatter(e, k)
 
-    def load_probes(self, t: float, supports: bool = True) -> list[LoadProbes]:
+    def load_probes(self, t: float) -> list[LoadProbes]:
         """Where the designer's loads are read at time ``t`` (SPEC 7), one
-        :class:`LoadProbes` per group of :data:`tmem.metrics.LOAD_METRICS`: every pad at
-        its position (N; smeared pads: the law times ``Ls`` at every element's midpoint),
-        the mortar and the subgrade at every element's midpoint, as line loads divided by
-        ``mortar_width`` and ``subgrade_width`` (Pa). ``supports=False``: the pads only
-        (the mortar's and subgrade's probes do not depend on ``t``)."""
+        :class:`LoadProbes` per group of :data:`tmem.metrics.LOAD_METRICS`: the pads
+        (:meth:`pad_probes`), then the mortar and the subgrade (:meth:`support_probes`)."""
+        return [self.pad_probes(t), *self.support_probes()]
+
+    def pad_probes(self, t: float) -> LoadProbes:
+        """Every pad at its position at time ``t`` (N; smeared pads: the law times ``Ls``
+        at every element's midpoint)."""
+        p = self.params
+        if not p.discrete_pads:
+            return self._probes(0, 1, np.arange(self.n_elements), np.full(self.n_elements, 0.5),
+                                p.pad, 1.0)  # fmt: skip
+        r = self.pad_positions(t)
+        e = np.clip(np.searchsorted(self.nodes, r, side="right") - 1, 0, self.n_elements - 1)
+        return self._probes(0, 1, e, (r - self.nodes[e]) / self.lengths[e], p.pad, 1.0)
+
+    def support_probes(self) -> list[LoadProbes]:
+        """The mortar and the subgrade at every element's midpoint, as line loads divided
+        by ``mortar_width`` and ``subgrade_width`` (Pa); they do not depend on time."""
         p = self.params
         mid = np.arange(self.n_elements)
         half = np.full(self.n_elements, 0.5)
-        pads = (mid, half, p.pad, 1.0)
-        if p.discrete_pads:
-            r = self.pad_positions(t)
-            e = np.clip(np.searchsorted(self.nodes, r, side="right") - 1, 0, self.n_elements - 1)
-            pads = (e, (r - self.nodes[e]) / self.lengths[e], p.pad, 1.0)
-        groups = [(0, 1, *pads), (1, 2, mid, half, p.mortar, p.mortar_width),
-                  (2, None, mid, half, p.subgrade, p.subgrade_width)]  # fmt: skip
-        return [self._probes(*g) for g in groups[: 3 if supports else 1]]
+        return [self._probes(1, 2, mid, half, p.mortar, p.mortar_width),
+                self._probes(2, None, mid, half, p.subgrade, p.subgrade_width)]  # fmt: skip
 
     def _probes(self, upper, lower, elements, xi, support: Support, width: float) -> LoadProbes:
         """Compressive load ``-(k D + c DD/Dt) / width`` of ``support`` between layers

@@ -268,8 +268,7 @@ class BatchedEngine:
         per phase (``pad_valid`` 0 pads out the phases with fewer pads), the mortar's and
         the subgrade's (phase-independent) with the index of their group."""
         plan = self.plan
-        phases = [track.load_probes(plan.time(q), supports=False)[0]
-                  for q in range(plan.n_phases)]  # fmt: skip
+        phases = [track.pad_probes(plan.time(q)) for q in range(plan.n_phases)]
         most = max(len(pads.dofs) for pads in phases)
         out = {name: np.zeros((plan.n_phases, most, 8))
                for name in ("pad_dofs", "pad_disp", "pad_vel")}  # fmt: skip
@@ -279,7 +278,7 @@ class BatchedEngine:
             out["pad_dofs"][q, :n], out["pad_disp"][q, :n], out["pad_vel"][q, :n] = (
                 pads.dofs, pads.disp, pads.vel)  # fmt: skip
             out["pad_valid"][q, :n] = 1
-        supports = track.load_probes(plan.time(0))[1:]
+        supports = track.support_probes()
         out["support_dofs"] = np.concatenate([g.dofs for g in supports])
         out["support_disp"] = np.concatenate([g.disp for g in supports])
         out["support_vel"] = np.concatenate([g.vel for g in supports])

@@ -12,12 +12,11 @@ time of 8 realisations in full batches (the default study's engine: 64 realisati
 """
 
 import argparse
-import json
-import os
-import platform
 import tempfile
 import time
 from pathlib import Path
+
+from summary import write
 
 import tmem
 from tmem import studies
@@ -75,12 +74,8 @@ def main() -> None:
         **parts, "rest_s": parts["sample_s"] - parts["scenario_s"] - parts["engine_s"],
         "ratio_sample_to_8_in_full_batches": parts["sample_s"] / full,
         "ratio_sample_engine_to_8_in_full_batches": parts["engine_s"] / full,
-        "cpu": platform.processor() or platform.machine(), "cores": os.cpu_count(),
-        "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
     }  # fmt: skip
-    for key, value in result.items():
-        print(f"{key:42s} {value:.3f}" if isinstance(value, float) else f"{key:42s} {value}")
-    Path(args.out).write_text(json.dumps(result, indent=2) + "\n")
+    write(result, args.out)
 
 
 if __name__ == "__main__":

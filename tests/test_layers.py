@@ -29,6 +29,7 @@ ALLOWED = {
     # The schema: its choices are the lower layers' names (spectra, treads, methods).
     "tmem.config": {"tmem.errors", "tmem.irregularity", "tmem.model"},
     "tmem.store": {"tmem.errors", "tmem.result"},
+    "tmem.parameters": {"tmem.config", "tmem.errors", "tmem.model"},
     "tmem.build": {
         "tmem.config",
         "tmem.errors",

@@ -112,19 +112,24 @@ def simulate(cfg: DictConfig | Scenario, realisation: int = 0, irregularity=None
         return engine.run([realisation], [irregularity]).records[realisation]
 
 
-def simulate_batch(cfg: DictConfig | Scenario, realisations):
+def simulate_batch(cfg: DictConfig | Scenario, realisations, parameters=None):
     """Metrics of any number of realisations with the configured engine (SPEC 7 names),
     and the full Results of those listed in ``record``: a
     :class:`~tmem.solve.batched.BatchOutput`, in ``solver.batch_size`` batches.
     Realisation ``i`` uses the profile of ``(seed, i)`` (with common random numbers;
     see :func:`tmem.grid.stream_seed`); its numbers do not depend on the rest of the
-    batch."""
+    batch. ``parameters``: a pandas DataFrame, one row per realisation, of its own values
+    of keys of :data:`tmem.config.PER_LANE_KEYS` (columns named by the key, e.g.
+    ``track.subgrade.k``, SI); realisation ``i`` then gives what ``cfg`` with its row's
+    values gives it."""
+    from tmem.parameters import lane_models
     from tmem.study import BatchRunner
 
     scenario = _scenario(cfg)
     realisations = [int(r) for r in realisations]
+    models = None if parameters is None else lane_models(scenario, parameters, len(realisations))
     size = max(min(scenario.solver.batch_size, len(realisations)), 1)
-    return BatchRunner(scenario, size).run_all(realisations)
+    return BatchRunner(scenario, size).run_all(realisations, models)
 
 
 def _scenario(cfg) -> Scenario:

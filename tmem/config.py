@@ -41,6 +41,12 @@ SUPPORT_K_MAX = 1e16
 SUPPORT_C_MAX = 1e12
 #: Largest base seed: seeds are stored as 64-bit integers.
 MAX_SEED = 2**63 - 1
+#: The keys each realisation of a batch may hold its own value of (``tmem.simulate_batch``'s
+#: ``parameters``): the track's supports and the half car's masses and suspension. The
+#: mesh, the time step and the speed stay the batch's.
+PER_LANE_KEYS = tuple(f"track.{layer}.{v}" for layer in ("pad", "mortar", "subgrade")
+                      for v in ("k", "c")) + tuple(
+    f"vehicle.{v}" for v in ("mv", "Jv", "mb", "Jb", "mw", "kp", "cp", "ks", "cs"))  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -355,6 +361,16 @@ def _schema_of(hint, value):
         return VEHICLES.get(value.get("type"), HalfCarConfig)
     options = typing.get_args(hint) or (hint,)  # X | None: X
     return next((t for t in options if dataclasses.is_dataclass(t)), None)
+
+
+def check_key(name: str, value) -> None:
+    """``value`` of the dotted key ``name`` (a half car's, under ``vehicle``) within its
+    choices or range, as :func:`checked` checks it."""
+    schema, (*path, last) = TmemConfig, name.split(".")
+    for part in path:
+        schema = _schema_of(typing.get_type_hints(schema)[part], {"type": "half_car"})
+    meta = next(f.metadata for f in dataclasses.fields(schema) if f.name == last)
+    _check_value(name, value, meta)
 
 
 def checked(cfg) -> TmemConfig:

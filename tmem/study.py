@@ -68,11 +68,12 @@ def newton_keys(solver: Solver):
 _LAST_ENGINE: dict = {}
 
 
-def batched_engine(scenario: Scenario, n: int, record, profile):
+def batched_engine(scenario: Scenario, n: int, record, profile, models=None):
     """A :class:`~tmem.solve.batched.BatchedEngine` of ``scenario`` for ``n`` realisations
     at a time (at most ``solver.batch_size``) on the sample grid of ``profile`` (None:
-    smooth): the last one built, holding this scenario's model, if it has the same shape
-    and settings (it may record other realisations, as many). Valid until the next call
+    smooth): the last one built, holding this scenario's model (``models``: one per
+    realisation of the next run, each lane its own), if it has the same shape and
+    settings (it may record other realisations, as many). Valid until the next call
     (which may hand it to another scenario)."""
     from tmem.solve.batched import BatchedEngine
 
@@ -89,20 +90,24 @@ def batched_engine(scenario: Scenario, n: int, record, profile):
         record=tuple(sorted(set(record))),
         frames=scenario.frames,
         profile_grid=None if profile is None else profile.grid,
+        per_lane=models is not None,
     )
     # The engine serves any realisations to record, as many as it was built with.
     key = (scenario.plan, tuple({**settings, "record": len(settings["record"])}.items()))
     engine = _LAST_ENGINE.get(key)
     if engine is not None:
         try:
-            if engine.model is not scenario.model:
+            if models is not None:
+                engine.load(models)
+            elif engine.model is not scenario.model:
                 engine.load(scenario.model)
             engine.set_record(settings["record"])
             return engine
         except ValueError:
             pass
     close_engine()
-    _LAST_ENGINE[key] = BatchedEngine(scenario.model, scenario.plan, **settings)
+    model = scenario.model if models is None else models
+    _LAST_ENGINE[key] = BatchedEngine(model, scenario.plan, **settings)
     return _LAST_ENGINE[key]
 
 
@@ -115,12 +120,14 @@ def close_engine() -> None:
     _LAST_ENGINE.clear()
 
 
-def reference_engine(scenario: Scenario):
-    """A :class:`~tmem.solve.reference.ReferenceEngine` of the scenario."""
+def reference_engine(scenario: Scenario, model=None):
+    """A :class:`~tmem.solve.reference.ReferenceEngine` of the scenario (of ``model``, one
+    of its realisations' own, if given)."""
     from tmem.solve.reference import ReferenceEngine
 
     s = scenario.solver
-    return ReferenceEngine(scenario.model, scenario.plan, s.newton_tol, s.newton_max_iter)
+    model = scenario.model if model is None else model
+    return ReferenceEngine(model, scenario.plan, s.newton_tol, s.newton_max_iter)
 
 
 class BatchRunner:
@@ -141,42 +148,52 @@ class BatchRunner:
         self.record = list(scenario.record)
         self.engine = None  # the reference engine (the batched one: batched_engine)
 
-    def run(self, realisations):
-        """Integrate up to ``batch_size`` realisations: a :class:`BatchOutput`."""
+    def run(self, realisations, models=None):
+        """Integrate up to ``batch_size`` realisations: a :class:`BatchOutput`
+        (``models``: one per realisation, see :meth:`run_profiles`)."""
         realisations = [int(r) for r in realisations]
-        return self.run_profiles(realisations, self.scenario.profiles(self.seed, realisations))
+        profiles = self.scenario.profiles(self.seed, realisations)
+        return self.run_profiles(realisations, profiles, models)
 
-    def run_profiles(self, labels, profiles):
+    def run_profiles(self, labels, profiles, models=None):
         """Integrate up to ``batch_size`` realisations on the given ``profiles``
         (:class:`~tmem.irregularity.Profile`), named ``labels`` (those in ``record`` are
-        recorded)."""
+        recorded); ``models``: each realisation's own model (its own parameters,
+        :func:`tmem.parameters.lane_models`), or None for the scenario's."""
         labels = [int(r) for r in labels]
         with newton_keys(self.scenario.solver):
             if self.scenario.engine == "reference":
-                return self._run_reference(labels, profiles)
-            engine = batched_engine(self.scenario, self.batch_size, self.record, profiles[0])
+                return self._run_reference(labels, profiles, models)
+            engine = batched_engine(
+                self.scenario, self.batch_size, self.record, profiles[0], models
+            )
             return engine.run(labels, profiles)
 
-    def run_all(self, realisations):
+    def run_all(self, realisations, models=None):
         """Any number of realisations, in batches: one :class:`BatchOutput`."""
         from tmem.solve.batched import BatchOutput
 
         realisations = [int(r) for r in realisations]
         size = self.batch_size
-        outs = [self.run(realisations[i : i + size]) for i in range(0, len(realisations), size)]
+        outs = [
+            self.run(realisations[i : i + size], None if models is None else models[i : i + size])
+            for i in range(0, len(realisations), size)
+        ]
         return BatchOutput(
             [m for out in outs for m in out.metrics],
             {r: res for out in outs for r, res in out.records.items()},
         )
 
-    def _run_reference(self, realisations, profs):
+    def _run_reference(self, realisations, profs, models=None):
         from tmem.solve.batched import BatchOutput
 
         if self.engine is None:
             self.engine = reference_engine(self.scenario)
         frames = self.scenario.frames
-        results = {r: self.engine.run(p, frames if r in self.record else 0)
-                   for r, p in zip(realisations, profs)}  # fmt: skip
+        engines = ([self.engine] * len(realisations) if models is None
+                   else [reference_engine(self.scenario, m) for m in models])  # fmt: skip
+        results = {r: e.run(p, frames if r in self.record else 0)
+                   for r, p, e in zip(realisations, profs, engines)}  # fmt: skip
         return BatchOutput(
             [res.metrics for res in results.values()],
             {r: res for r, res in results.items() if r in self.record},

@@ -72,6 +72,13 @@ MATRICES = ("lu_diagonals", "m_diagonals", "c_diagonals", "g_track", "z0_track",
 INDICES = ("layer", "rail", "wheel", "y_start", "pad_dofs", "pad_valid", "support_dofs",
            "support_group")  # fmt: skip
 WIDE = ("f0",)
+#: The fields a lane holds of its own in an engine whose lanes carry their own parameters
+#: (``BatchedEngine(per_lane=True)``): a vector of lanes per entry behind a block axis,
+#: but for those read per realisation (the contact Newton's), a row per lane.
+LANE_FIELDS = ("lu_diagonals", "c_diagonals", "g_track", "z0_track", "y_track", "y_veh",
+               "a_veh_inv", "m_veh", "c_veh", "k_veh", "g_veh", "z0_veh", "delta0", "pad_disp",
+               "pad_vel", "support_disp", "support_vel", "compliance", "f0")  # fmt: skip
+PER_REALISATION = ("compliance", "f0")
 ROWS = ("lu_diagonals", "m_diagonals", "c_diagonals", "pad_dofs", "pad_disp", "pad_vel",
         "support_dofs", "support_disp", "support_vel")  # fmt: skip
 #: How the band matrices' rows are compiled (``BatchedEngine(diagonals=...)``): every row
@@ -148,7 +155,10 @@ class BatchedEngine:
     :meth:`~tmem.solve.plan.Plan.frame_steps`); ``profile_grid = (x0, dx, n)``: the common
     sample grid of the realisations' irregularity profiles (None: smooth rail). Call
     :meth:`run` with the realisation indices and their profiles. ``diagonals``: a key
-    of ``ROW_PERIOD`` (the same bits either way).
+    of ``ROW_PERIOD`` (the same bits either way). ``per_lane``: ``model`` is a list of
+    models, one per realisation of the first run, alike but in their per-lane parameters
+    (track supports, vehicle masses and suspension); each lane integrates its own
+    (:meth:`load` the next run's), with the arithmetic it has alone.
     """
 
     def __init__(
@@ -167,10 +177,13 @@ class BatchedEngine:
         frames: int = 0,
         profile_grid: tuple[float, float, int] | None = None,
         diagonals: str = "per_dof_type",
+        per_lane: bool = False,
     ):
         init_taichi(arch, precision, engine=self)
         self.period = ROW_PERIOD[diagonals]
-        self.model, self.plan = model, plan
+        self.per_lane = per_lane
+        models = list(model) if per_lane else [model]
+        self.model, self.plan = models[0], plan
         self.lanes = lanes
         self.threads = threads or os.cpu_count() or 1
         self.n_blocks = -(-batch_size // lanes)
@@ -180,16 +193,91 @@ class BatchedEngine:
         self.frame_steps = plan.frame_steps(frames)
         self.precision = precision
         self.real = ti.f32 if precision == "f32" else ti.f64
-        self.profile_grid = tuple(profile_grid) if profile_grid and model.n_wheels else None
+        self.profile_grid = tuple(profile_grid) if profile_grid and self.model.n_wheels else None
         self.irregular = self.profile_grid is not None
-        self.n, self.nw = model.track.n_dof, model.n_wheels
-        self._allocate(self._precompute(model))
+        self.n, self.nw = self.model.track.n_dof, self.model.n_wheels
+        self._allocate(self._precompute(self._lane_models(models)))
+
+    def _lane_models(self, models: list[Model]) -> list[Model]:
+        """The models of every lane of a per-lane run (the last repeated to fill the
+        blocks), or the shared model."""
+        if not self.per_lane:
+            return models
+        if not 0 < len(models) <= self.batch_size:
+            raise ValueError(f"1..{self.batch_size} models, one per realisation")
+        rows = max(self.n_blocks, 2) * self.lanes
+        return models + [models[-1]] * (rows - len(models))
 
     # -- precomputation (numpy, float64; the LU by a Taichi kernel) -----------------------
-    def _precompute(self, model: Model) -> dict:
-        """What the kernels read of ``model``: the arrays of the matrix fields (``MATRICES``;
-        float64, int for indices), the static equilibrium ``Z0``, ``F0`` and the values
-        the kernels are compiled with (``statics``)."""
+    def _precompute(self, models: list[Model]) -> dict:
+        """What the kernels read of the lanes' models (``[model]``: one shared by every
+        lane; else one per lane, alike but in the per-lane parameters): the arrays of the
+        matrix fields (``MATRICES``; float64, int for indices), those of ``LANE_FIELDS``
+        with a leading axis of the models, the static equilibrium ``Z0``, ``F0`` per model
+        and the values the kernels are compiled with (``statics``). Raises ValueError if
+        the models differ in anything but the per-lane fields."""
+        own = {id(m): m for m in models}  # a model repeated (the padding) is computed once
+        arrays = {key: self._model_arrays(m) for key, m in own.items()}
+        lanes = [arrays[id(m)] for m in models]
+        first = lanes[0]
+        for name, a in first.items():
+            if name not in (*LANE_FIELDS, "lu", "c", "y_full", "Z0", "F0") and not all(
+                np.array_equal(a, other[name]) for other in lanes[1:]
+            ):
+                raise ValueError(f"the lanes' models differ in {name}, not a per-lane parameter")
+        host = {name: first[name] for name in MATRICES if name in first}
+        P = self.period
+        lu_offsets, host["lu_diagonals"] = diagonals(np.stack([a["lu"] for a in lanes]), P)
+        m_offsets, host["m_diagonals"] = diagonals(first["m"], P)
+        c_offsets, host["c_diagonals"] = diagonals(np.stack([a["c"] for a in lanes]), P)
+        for name in LANE_FIELDS:
+            if name in first:
+                host[name] = np.stack([a[name] for a in lanes])
+        nw = models[0].n_wheels
+        # The forward pass updates a group of rows before it reads them: the groups that
+        # the products reach beyond the row's own (see track_solve).
+        reach = max(0, *(o for t in m_offsets + c_offsets for o in t))
+        statics = {"lu_offsets": lu_offsets, "m_offsets": m_offsets, "c_offsets": c_offsets,
+                   "lead": -(-reach // self.period),
+                   "n_points": len(models[0].rail_dofs),  # wheels, or moving loads
+                   "nu": models[0].vehicle.n_dof if nw else 1}  # fmt: skip
+        if nw:
+            # Each track row keeps the window of wheels whose Y reaches it, and the Newton
+            # the band of wheels the compliance couples; at least a car's four, so that
+            # one car keeps all of them and the arithmetic it had before trains. Lanes
+            # share the union of their windows, each with zeros outside its own: a lane
+            # adds the terms it adds alone, in the same order.
+            windows = [wheel_windows(a["y_full"], WHEELS_PER_CAR) for a in lanes]
+            lo = np.min([s for s, _ in windows], axis=0)
+            hi = np.max([s + w for s, w in windows], axis=0)
+            y_width = int(np.max(hi - lo))
+            start = np.clip(lo, 0, nw - y_width)
+            near = np.arange(y_width)[None, :] + start[:, None]
+            y_track, compliance = [], []
+            least = min(nw, WHEELS_PER_CAR) - 1
+            widths = [max(bandwidth(a["compliance"]), least) for a in lanes]
+            j, m = np.indices((nw, nw))
+            for a, (s, w), width in zip(lanes, windows, widths):
+                own = (near >= s[:, None]) & (near < s[:, None] + w)
+                y_track.append(np.where(own, np.take_along_axis(a["y_full"], near[None], 2), 0))
+                compliance.append(np.where(np.abs(j - m) <= width, a["compliance"], 0.0))
+            host.update(y_track=np.stack(y_track), y_start=start, compliance=np.stack(compliance))
+            v, c = models[0].vehicle, models[0].contact
+            statics.update(bodies=tuple(int(i) for i in v.carbody_dofs),
+                           pitches=tuple(int(i) for i in v.carbody_pitch_dofs),
+                           hertz_G=float(getattr(c, "G", 0.0)),
+                           linear_kc=float(getattr(c, "kc", 0.0)), y_width=y_width,
+                           bandwidth=max(widths))  # fmt: skip
+        if not self.per_lane:
+            host = {name: a[0] if name in LANE_FIELDS else a for name, a in host.items()}
+        Z0, F0 = (np.stack([a[name] for a in lanes]) for name in ("Z0", "F0"))
+        return {"matrices": host, "Z0": Z0, "F0": F0, "statics": statics}
+
+    def _model_arrays(self, model: Model) -> dict:
+        """The arrays of one model the kernels read (see :meth:`_precompute`): the band
+        matrices in full band storage (``lu`` the factors of ``A_q`` per phase, ``m``,
+        ``c`` per phase), ``y_full`` = ``A_q^-1 B`` over every wheel, the other fields'
+        arrays, and the static equilibrium ``Z0``, ``F0``."""
         plan = self.plan
         track = model.track
         n = track.n_dof
@@ -197,10 +285,7 @@ class BatchedEngine:
         bands = [band_damping_stiffness(track, plan.time(q)) for q in range(plan.n_phases)]
         C = np.stack([b[0] for b in bands])
         A = np.stack([b[1] + plan.a0 * M + plan.a1 * b[0] for b in bands])
-        host = {}
-        lu_offsets, host["lu_diagonals"] = diagonals(banded_lu(A), self.period)
-        m_offsets, host["m_diagonals"] = diagonals(M, self.period)
-        c_offsets, host["c_diagonals"] = diagonals(C, self.period)
+        host = {"lu": banded_lu(A), "m": M, "c": C}
         nw = model.n_wheels
         # Vehicle block: dense effective matrix, its inverse, and Y for the wheel DOFs.
         if nw:
@@ -211,20 +296,9 @@ class BatchedEngine:
             y_veh = -a_veh_inv @ e_wheel
             rail_rhs = np.zeros((n, nw))
             rail_rhs[model.rail_dofs, np.arange(nw)] = 1.0
-            y_track = np.stack([solve_band(a, rail_rhs) for a in A])
-            compliance = y_track[:, model.rail_dofs, :] - y_veh[v.wheel_dofs, :][None]
-            # Each track row keeps the window of wheels whose Y reaches it, and the Newton
-            # the band of wheels the compliance couples; at least a car's four, so that
-            # one car keeps all of them and the arithmetic it had before trains.
-            start, y_width = wheel_windows(y_track, WHEELS_PER_CAR)
-            near = np.arange(y_width)[None, :] + start[:, None]
-            host.update(
-                a_veh_inv=a_veh_inv,
-                y_veh=y_veh,
-                y_track=np.take_along_axis(y_track, near[None], axis=2),
-                y_start=start,
-                compliance=compliance,
-            )
+            y_full = np.stack([solve_band(a, rail_rhs) for a in A])
+            compliance = y_full[:, model.rail_dofs, :] - y_veh[v.wheel_dofs, :][None]
+            host.update(a_veh_inv=a_veh_inv, y_veh=y_veh, y_full=y_full, compliance=compliance)
         # The state is the deviation from static equilibrium, u = Z - Z0: the solves then
         # carry round-off relative to the dynamic response, not to the static deflection
         # (and the vehicle's static suspension deflection drops out of the contact).
@@ -242,26 +316,13 @@ class BatchedEngine:
         for i in range(len(LAYERS)):
             layer[track.layer_dofs(i)] = i
         host["layer"], host["rail"] = layer, model.rail_dofs
-        host.update(self._probes(track))
-        # The forward pass updates a group of rows before it reads them: the groups that
-        # the products reach beyond the row's own (see track_solve).
-        reach = max(0, *(o for t in m_offsets + c_offsets for o in t))
-        statics = {"lu_offsets": lu_offsets, "m_offsets": m_offsets, "c_offsets": c_offsets,
-                   "lead": -(-reach // self.period),
-                   "n_points": len(model.rail_dofs),  # wheels, or moving loads
-                   "nu": model.vehicle.n_dof if nw else 1}  # fmt: skip
+        host.update(self._probes(track), Z0=Z0, F0=F0)
         if nw:
-            v, c = model.vehicle, model.contact
+            v = model.vehicle
             host.update(g_veh=bf0[n:], delta0=model.compression(Z0, np.zeros(nw)), m_veh=v.M,
                         c_veh=v.C, k_veh=v.K, z0_veh=Z0[n:], wheel=v.wheel_dofs,
                         r_wheel=model.wheel_positions, f0=F0)  # fmt: skip
-            statics.update(bodies=tuple(int(i) for i in v.carbody_dofs),
-                           pitches=tuple(int(i) for i in v.carbody_pitch_dofs),
-                           hertz_G=float(getattr(c, "G", 0.0)),
-                           linear_kc=float(getattr(c, "kc", 0.0)), y_width=y_width,
-                           bandwidth=max(bandwidth(host["compliance"]),
-                                         min(nw, WHEELS_PER_CAR) - 1))  # fmt: skip
-        return {"matrices": host, "Z0": Z0, "F0": F0, "statics": statics}
+        return host
 
     def _probes(self, track) -> dict:
         """The arrays of the designer's load probes (:meth:`Track.load_probes`): the pads
@@ -278,35 +339,46 @@ class BatchedEngine:
             out["pad_dofs"][q, :n], out["pad_disp"][q, :n], out["pad_vel"][q, :n] = (
                 pads.dofs, pads.disp, pads.vel)  # fmt: skip
             out["pad_valid"][q, :n] = 1
-        supports = track.support_probes()
-        out["support_dofs"] = np.concatenate([g.dofs for g in supports])
-        out["support_disp"] = np.concatenate([g.disp for g in supports])
-        out["support_vel"] = np.concatenate([g.vel for g in supports])
+        supports = track.support_probes()  # one phase: indexed as the pads are
+        out["support_dofs"] = np.concatenate([g.dofs for g in supports])[None]
+        out["support_disp"] = np.concatenate([g.disp for g in supports])[None]
+        out["support_vel"] = np.concatenate([g.vel for g in supports])[None]
         groups = [np.full(len(g.dofs), k + 1) for k, g in enumerate(supports)]
-        out["support_group"] = np.concatenate(groups)
+        out["support_group"] = np.concatenate(groups)[None]
         return out
 
-    def load(self, model: Model) -> None:
-        """Integrate ``model`` from now on: another model of the same shape (mesh,
-        vehicle, contact law; other support or layer values, e.g. a sweep's next point),
-        taken into this engine's fields so that its compiled kernels serve it (Taichi
-        compiles a kernel anew for every engine, seconds each). Raises ValueError if the
-        kernels would differ: another vehicle (a train's length, loads for a car), DOF
-        count or support type, checked before anything of ``model`` is computed."""
+    def load(self, model) -> None:
+        """Integrate ``model`` from now on (a per-lane engine: a list, one model per
+        realisation of the next run): another model of the same shape (mesh, vehicle,
+        contact law; other support or layer values, e.g. a sweep's next point), taken
+        into this engine's fields so that its compiled kernels serve it (Taichi compiles
+        a kernel anew for every engine, seconds each). Raises ValueError if the kernels
+        would differ: another vehicle (a train's length, loads for a car), DOF count or
+        support type, checked before anything of ``model`` is computed."""
         differs = ValueError("the model differs from the engine's in shape or contact law")
-        kind = (model.n_wheels, model.track.n_dof, model.vehicle is None)
-        if kind != (self.nw, self.n, self.model.vehicle is None):
-            raise differs
-        pre = self._precompute(model)
+        models = list(model) if self.per_lane else [model]
+        for m in models:
+            if (m.n_wheels, m.track.n_dof, m.vehicle is None) != (
+                self.nw, self.n, self.model.vehicle is None
+            ):  # fmt: skip
+                raise differs
+        pre = self._precompute(self._lane_models(models))
         arrays = self._arrays(pre["matrices"])
         same = pre["statics"] == self._statics and all(
             self._shapes[name] == a.shape for name, a in arrays.items()
         )
         if not same:
             raise differs
-        self.model, self.Z0, self.F0 = model, pre["Z0"], pre["F0"]
+        self.model = models[0]
+        self._equilibrium(pre)
         for name, a in {**arrays, **self._schedule()}.items():
             getattr(self, name).from_numpy(a)
+
+    def _equilibrium(self, pre: dict) -> None:
+        """Keep the static equilibrium of the lanes' models: ``lane_Z0``, ``lane_F0``
+        (one row per lane, or one shared), and ``Z0``, ``F0`` of the first."""
+        self.lane_Z0, self.lane_F0 = pre["Z0"], pre["F0"]
+        self.Z0, self.F0 = self.lane_Z0[0], self.lane_F0[0]
 
     def set_record(self, record) -> None:
         """Keep the time series of the realisations ``record`` from the next run on, as
@@ -323,12 +395,18 @@ class BatchedEngine:
         float64)."""
         npr = np.float32 if self.precision == "f32" else np.float64
         kind = {**dict.fromkeys(INDICES, np.int32), **dict.fromkeys(WIDE, np.float64)}
-        return {name: np.asarray(matrices[name]).astype(kind.get(name, npr))
-                for name in MATRICES if name in matrices}  # fmt: skip
+        out = {}
+        for name in (name for name in MATRICES if name in matrices):
+            a = np.asarray(matrices[name]).astype(kind.get(name, npr))
+            if self.per_lane and name in LANE_FIELDS and name not in PER_REALISATION:
+                # [block * lanes + lane, ...] -> [block, ..., lane]: a vector of lanes.
+                a = np.moveaxis(a.reshape(-1, self.lanes, *a.shape[1:]), 1, -1)
+            out[name] = np.ascontiguousarray(a)
+        return out
 
     def _allocate(self, pre: dict):
         L = self.lanes
-        self.Z0, self.F0 = pre["Z0"], pre["F0"]
+        self._equilibrium(pre)
         self._statics = pre["statics"]
         self.__dict__.update(self._statics)
         # At least two blocks: a field axis of length 1 is compiled differently, and a
@@ -375,7 +453,9 @@ class BatchedEngine:
         arrays = self._arrays(pre["matrices"])
         self._shapes = {name: a.shape for name, a in arrays.items()}
         for name, a in arrays.items():
-            if name in ROWS:
+            if self.per_lane and name in LANE_FIELDS and name not in PER_REALISATION:
+                setattr(self, name, new(vec, a.shape[:-1]))
+            elif name in ROWS:
                 row = ti.types.vector(a.shape[-1], TI_DTYPE[a.dtype])
                 setattr(self, name, new(row, a.shape[:-1]))
             else:
@@ -454,6 +534,49 @@ class BatchedEngine:
         self.profile_z.from_numpy(np.stack([p.z for p in profiles]).astype(npr))
 
     # -- the step ---------------------------------------------------------------------
+    # A matrix field's entry as block ``b`` reads it: one number every lane shares, or in
+    # a per-lane engine the lanes' own, a vector (``b`` is then the realisation's row for
+    # the fields of PER_REALISATION).
+    @ti.func
+    def entry(self, f: ti.template(), b, i):
+        """``f[i]``."""
+        if ti.static(self.per_lane):
+            return f[b, i]
+        else:
+            return f[i]
+
+    @ti.func
+    def entry2(self, f: ti.template(), b, i, j):
+        """``f[i, j]``."""
+        if ti.static(self.per_lane):
+            return f[b, i, j]
+        else:
+            return f[i, j]
+
+    @ti.func
+    def entry3(self, f: ti.template(), b, i, j, k):
+        """``f[i, j, k]``."""
+        if ti.static(self.per_lane):
+            return f[b, i, j, k]
+        else:
+            return f[i, j, k]
+
+    @ti.func
+    def row_entry(self, f: ti.template(), b, i, j, k: ti.template()):
+        """Value ``k`` of row ``[i, j]`` of a field of ROWS."""
+        if ti.static(self.per_lane):
+            return f[b, i, j, k]
+        else:
+            return f[i, j][k]
+
+    @ti.func
+    def lane_entry(self, f: ti.template(), b, lane, i):
+        """``f[i]`` of one lane (a number)."""
+        if ti.static(self.per_lane):
+            return f[b, i][lane]
+        else:
+            return f[i]
+
     @ti.func
     def hertz(self, delta):
         """Contact force and tangent at compression ``delta`` (scalar)."""
@@ -495,12 +618,13 @@ class BatchedEngine:
             if g >= 0:
                 for d in ti.static(range(P)):
                     i = g * P + d
-                    acc = ti.Vector.zero(self.real, L) + self.g_track[q, i]
-                    m_row, c_row = self.m_diagonals[i], self.c_diagonals[q, i]
+                    acc = ti.Vector.zero(self.real, L) + self.entry2(self.g_track, b, q, i)
+                    m_row = self.m_diagonals[i]
                     for k, offset in ti.static(enumerate(self.m_offsets[d])):
                         acc += m_row[k] * self.p_pred[b, i + offset]
                     for k, offset in ti.static(enumerate(self.c_offsets[d])):
-                        acc += c_row[k] * self.s_pred[b, i + offset]
+                        c = self.row_entry(self.c_diagonals, b, q, i, k)
+                        acc += c * self.s_pred[b, i + offset]
                     self.z_star[b, i] = self.lower_terms(b, q, i, d, acc)
         self.back_substitution(b, q)
 
@@ -509,10 +633,9 @@ class BatchedEngine:
         """``acc - sum_j L_ij y_j`` over the LU's diagonals left of row ``i`` (of type
         ``d``; block ``b``, phase ``q``): row ``i`` of the forward substitution, ``y`` in
         ``z_star``."""
-        lu_row = self.lu_diagonals[q, i]
         for k, offset in ti.static(enumerate(self.lu_offsets[d])):
             if ti.static(offset < 0):
-                acc -= lu_row[k] * self.z_star[b, i + offset]
+                acc -= self.row_entry(self.lu_diagonals, b, q, i, k) * self.z_star[b, i + offset]
         return acc
 
     @ti.func
@@ -526,12 +649,13 @@ class BatchedEngine:
             for dd in ti.static(range(P)):
                 d = ti.static(P - 1 - dd)
                 i = g * P + d
-                lu_row = self.lu_diagonals[q, i]
                 acc = self.z_star[b, i]
                 for k, offset in ti.static(enumerate(self.lu_offsets[d])):
                     if ti.static(offset > 0):
-                        acc -= lu_row[k] * self.z_star[b, i + offset]
-                self.z_star[b, i] = acc * lu_row[ti.static(self.lu_offsets[d].index(0))]
+                        lu = self.row_entry(self.lu_diagonals, b, q, i, k)
+                        acc -= lu * self.z_star[b, i + offset]
+                pivot = ti.static(self.lu_offsets[d].index(0))
+                self.z_star[b, i] = acc * self.row_entry(self.lu_diagonals, b, q, i, pivot)
 
     @ti.func
     def vehicle_solve(self, b):
@@ -542,23 +666,25 @@ class BatchedEngine:
         # The vehicle's loops are not unrolled (unlike the track's): unrolled, they are
         # most of the kernel's code, and Taichi's compile time grows with its square.
         for k in range(nu):
-            acc = ti.Vector.zero(self.real, L) + self.g_veh[k]
+            acc = ti.Vector.zero(self.real, L) + self.entry(self.g_veh, b, k)
             for m in range(nu):
-                acc += self.m_veh[k, m] * self.p_veh[b, m] + self.c_veh[k, m] * self.s_veh[b, m]
+                acc += (self.entry2(self.m_veh, b, k, m) * self.p_veh[b, m]
+                        + self.entry2(self.c_veh, b, k, m) * self.s_veh[b, m])  # fmt: skip
             self.rhs_veh[b, k] = acc
         for k in range(nu):
             acc = ti.Vector.zero(self.real, L)
             for m in range(nu):
-                acc += self.a_veh_inv[k, m] * self.rhs_veh[b, m]
+                acc += self.entry2(self.a_veh_inv, b, k, m) * self.rhs_veh[b, m]
             self.z_star_veh[b, k] = acc
         for j in ti.static(range(self.nw)):
-            ds = self.z_star[b, self.rail[j]] - self.z_star_veh[b, self.wheel[j]] + self.delta0[j]
+            ds = (self.z_star[b, self.rail[j]] - self.z_star_veh[b, self.wheel[j]]
+                  + self.entry(self.delta0, b, j))  # fmt: skip
             for l in ti.static(range(L)):
                 self.delta_free[b * L + l, j] = ds[l]
 
     @ti.func
-    def newton_increment(self, q, ds, F):
-        """One condensed Newton step on the wheel forces ``F`` (N) of one lane:
+    def newton_increment(self, row, q, ds, F):
+        """One condensed Newton step on the wheel forces ``F`` (N) of realisation ``row``:
         ``delta = ds - G_q F``, ``R = F - F_hertz(delta)``, ``(I + K_t G_q) dF = R``
         (Gaussian elimination; the matrix is close to the identity scaled by contact
         stiffness times compliance, no pivoting needed) within the compliance's
@@ -571,14 +697,14 @@ class BatchedEngine:
         delta = ds
         for j in range(nw):
             for m in range(ti.max(j - w, 0), ti.min(j + w + 1, nw)):
-                delta[j] -= self.compliance[q, j, m] * F[m]
+                delta[j] -= self.entry3(self.compliance, row, q, j, m) * F[m]
         R = ti.Vector.zero(ti.f64, nw)
         J = ti.Matrix.identity(ti.f64, nw)
         for j in range(nw):
             fh, kt = self.hertz(delta[j])
             R[j] = F[j] - fh
             for m in range(ti.max(j - w, 0), ti.min(j + w + 1, nw)):
-                J[j, m] += kt * self.compliance[q, j, m]
+                J[j, m] += kt * self.entry3(self.compliance, row, q, j, m)
         for c in range(nw):  # the band keeps its width: no fill beyond it
             for r in range(c + 1, ti.min(c + w + 1, nw)):
                 f = J[r, c] / J[c, c]
@@ -625,7 +751,7 @@ class BatchedEngine:
             F[j] = self.force_r[r, j]
         converged = 0
         for _ in range(ti.static(self.max_iter)):
-            dF, change = self.newton_increment(q, ds, F)
+            dF, change = self.newton_increment(r, q, ds, F)
             F -= dF
             if change < ti.static(self.newton_tol):
                 converged = 1
@@ -653,7 +779,7 @@ class BatchedEngine:
         if ti.static(self.nw > 0):  # the wheels of row i's window
             first = self.y_start[i]
             for k in ti.static(range(self.y_width)):
-                zn -= self.y_track[q, i, k] * self.force[b, first + k]
+                zn -= self.entry3(self.y_track, b, q, i, k) * self.force[b, first + k]
         return zn
 
     @ti.func
@@ -674,19 +800,23 @@ class BatchedEngine:
         if rec:
             lay = self.layer[i]
             if lay >= 0:
-                self.layer_min[b, lay] = ti.min(self.layer_min[b, lay], zn + self.z0_track[i])
+                z = zn + self.entry(self.z0_track, b, i)
+                self.layer_min[b, lay] = ti.min(self.layer_min[b, lay], z)
             self.u[b, i] = zn
             self.v_track[b, i] = a1 * zn - s_old
         return zn
 
     @ti.func
-    def probe_load(self, b, dofs, disp, vel):
-        """One probe's load (N or Pa) from block ``b``'s state ``u``, ``v_track`` of a
-        recorded step (see :class:`~tmem.model.track.LoadProbes`)."""
+    def probe_load(self, b, dofs, disp: ti.template(), vel: ti.template(), q, p):
+        """Probe ``p`` (of phase ``q``) of the fields ``disp``, ``vel``: its load (N or
+        Pa) from block ``b``'s state ``u``, ``v_track`` of a recorded step (see
+        :class:`~tmem.model.track.LoadProbes`)."""
         load = ti.Vector.zero(self.real, ti.static(self.lanes))
         for k in ti.static(range(8)):
             i = dofs[k]
-            load += disp[k] * (self.u[b, i] + self.z0_track[i]) + vel[k] * self.v_track[b, i]
+            z = self.u[b, i] + self.entry(self.z0_track, b, i)
+            load += (self.row_entry(disp, b, q, p, k) * z
+                     + self.row_entry(vel, b, q, p, k) * self.v_track[b, i])  # fmt: skip
         return load
 
     @ti.func
@@ -696,13 +826,12 @@ class BatchedEngine:
         subgrade (``LOAD_METRICS``)."""
         for p in range(self.pad_valid.shape[1]):
             if self.pad_valid[q, p] != 0:
-                load = self.probe_load(b, self.pad_dofs[q, p], self.pad_disp[q, p],
-                                       self.pad_vel[q, p])  # fmt: skip
+                load = self.probe_load(b, self.pad_dofs[q, p], self.pad_disp, self.pad_vel, q, p)
                 self.loads_max[b, 0] = ti.max(self.loads_max[b, 0], load)
-        for p in range(self.support_group.shape[0]):
-            g = self.support_group[p]
-            load = self.probe_load(b, self.support_dofs[p], self.support_disp[p],
-                                   self.support_vel[p])  # fmt: skip
+        for p in range(self.support_group.shape[1]):
+            g = self.support_group[0, p]
+            load = self.probe_load(b, self.support_dofs[0, p], self.support_disp,
+                                   self.support_vel, 0, p)  # fmt: skip
             self.loads_max[b, g] = ti.max(self.loads_max[b, g], load)
 
     @ti.func
@@ -714,7 +843,7 @@ class BatchedEngine:
         for k in range(self.nu):
             zn = self.z_star_veh[b, k]
             for j in ti.static(range(self.nw)):
-                zn -= self.y_veh[k, j] * self.force[b, j]
+                zn -= self.entry2(self.y_veh, b, k, j) * self.force[b, j]
             s_old = self.s_veh[b, k]
             self.v_veh[b, k] = a1 * zn - s_old
             self.p_veh[b, k] = cp * zn - a2 * s_old - self.p_veh[b, k]
@@ -725,10 +854,11 @@ class BatchedEngine:
     def carbody_acceleration(self, b, body: ti.template()):
         """Acceleration (m/s^2) of the car body of DOF ``body`` in block ``b`` from its
         equation of motion."""
-        acc = ti.Vector.zero(self.real, ti.static(self.lanes)) + self.g_veh[body]
+        acc = ti.Vector.zero(self.real, ti.static(self.lanes)) + self.entry(self.g_veh, b, body)
         for m in range(self.nu):
-            acc -= self.c_veh[body, m] * self.v_veh[b, m] + self.k_veh[body, m] * self.u_veh[b, m]
-        return acc / self.m_veh[body, body]
+            acc -= (self.entry2(self.c_veh, b, body, m) * self.v_veh[b, m]
+                    + self.entry2(self.k_veh, b, body, m) * self.u_veh[b, m])  # fmt: skip
+        return acc / self.entry2(self.m_veh, b, body, body)
 
     @ti.func
     def reduce_wheels(self, b, rec_i):
@@ -763,7 +893,8 @@ class BatchedEngine:
                 l = self.rec_lane[s]
                 if frame_i >= 0:
                     for i in range(ti.static(self.n)):
-                        self.frames[s, frame_i, i] = self.deviation(b, q, i)[l] + self.z0_track[i]
+                        z0 = self.lane_entry(self.z0_track, b, l, i)
+                        self.frames[s, frame_i, i] = self.deviation(b, q, i)[l] + z0
                 if ti.static(self.nw > 0):
                     for car in ti.static(range(len(self.bodies))):
                         body, pitch = ti.static(self.bodies[car], self.pitches[car])
@@ -772,11 +903,13 @@ class BatchedEngine:
                         self.carbody[s, rec_i, BODY_ACC, car] = self.acc_series[b, rec_i, car][l]
                 for j in range(self.n_points):
                     r = self.rail[j]
-                    self.series[s, rec_i, RAIL, j] = self.deviation(b, q, r)[l] + self.z0_track[r]
+                    z0 = self.lane_entry(self.z0_track, b, l, r)
+                    self.series[s, rec_i, RAIL, j] = self.deviation(b, q, r)[l] + z0
                     if ti.static(self.nw > 0):
                         w = self.wheel[j]
                         self.series[s, rec_i, FORCE, j] = self.force[b, j][l]
-                        self.series[s, rec_i, WHEEL, j] = self.u_veh[b, w][l] + self.z0_veh[w]
+                        z0 = self.lane_entry(self.z0_veh, b, l, w)
+                        self.series[s, rec_i, WHEEL, j] = self.u_veh[b, w][l] + z0
                         self.series[s, rec_i, IRREGULARITY, j] = self.z_wheel[b, j][l]
 
     @ti.func
@@ -855,12 +988,13 @@ class BatchedEngine:
                 self.s_veh[b, k] = zero
             for b, j in ti.ndrange(nb, self.nw):
                 zero = ti.Vector.zero(self.real, L)
-                self.force[b, j] = zero + ti.cast(self.f0[j], self.real)
+                f0 = ti.Vector([self.entry(self.f0, b * L + l, j) for l in ti.static(range(L))])
+                self.force[b, j] = zero + ti.cast(f0, self.real)
                 self.force_max[b, j] = zero - ti.math.inf
                 self.force_min[b, j] = zero + ti.math.inf
                 self.unloaded[b, j] = zero
             for r, j in ti.ndrange(nb * L, self.nw):
-                self.force_r[r, j] = self.f0[j]
+                self.force_r[r, j] = self.entry(self.f0, r, j)
         for b, k in ti.ndrange(nb, ti.static(len(LAYERS))):
             self.layer_min[b, k] = ti.Vector.zero(self.real, L) + ti.math.inf
         for b, k in ti.ndrange(nb, ti.static(len(LOAD_METRICS))):
@@ -896,6 +1030,10 @@ class BatchedEngine:
             raise ConvergenceError(f"Newton did not converge in {self.max_iter} iterations")
         return self._collect(realisations, slots, plan.recorded_steps)
 
+    def _lane(self, rows: np.ndarray, pos: int) -> np.ndarray:
+        """Row ``pos`` of a per-lane array (``lane_Z0``, ``lane_F0``), or the shared one."""
+        return rows[pos if self.per_lane else 0]
+
     def _collect(self, realisations, slots, rec_steps) -> BatchOutput:
         L = self.lanes
 
@@ -916,7 +1054,7 @@ class BatchedEngine:
                            np.rint(unl[pos][:nw]).astype(int), unl_any[pos], amax[pos][:cars],
                            asq[pos][:cars], loads[pos], acc[pos][:, :cars].astype(np.float64),
                            n_rec)  # fmt: skip
-            metrics.append(metrics_from_reductions(r, self.F0, self.plan.dt))
+            metrics.append(metrics_from_reductions(r, self._lane(self.lane_F0, pos), self.plan.dt))
         records = {}
         if slots:
             series = self.series.to_numpy().astype(np.float64)
@@ -927,7 +1065,8 @@ class BatchedEngine:
             layers = range(len(LAYERS))
             for s, (_, r) in enumerate(slots):
                 pos = realisations.index(r)
-                z_last = self.Z0[: self.n] + u[pos // L, :, pos % L].astype(np.float64)
+                z0 = self._lane(self.lane_Z0, pos)[: self.n]
+                z_last = z0 + u[pos // L, :, pos % L].astype(np.float64)
                 final = {name: track.layer_deflection(z_last, i) for i, name in enumerate(LAYERS)}
                 empty = np.zeros((n_rec, 0))
                 records[r] = Result(
@@ -936,7 +1075,7 @@ class BatchedEngine:
                     rail_under_wheel=series[s, :, RAIL, :],
                     wheel_displacement=series[s, :, WHEEL, :nw] if nw else empty,
                     irregularity=series[s, :, IRREGULARITY, :nw] if nw else empty,
-                    static_contact_force=self.F0,
+                    static_contact_force=self._lane(self.lane_F0, pos),
                     metrics=metrics[pos],
                     nodes=track.nodes,
                     final_deflection=final,

@@ -1,0 +1,79 @@
+"""Parameters per realisation: each lane of a batch integrates its own track and vehicle
+(``tmem.simulate_batch(cfg, realisations, parameters)``)."""
+
+import numpy as np
+import pandas as pd
+import pytest
+from shapes import TINY
+
+import tmem
+from tmem.config import PER_LANE_KEYS
+from tmem.errors import ConfigError
+
+
+def parameter_rows(n: int) -> pd.DataFrame:
+    """``n`` rows over the Sobol ranges of ``conf/study/sobol.yaml`` (the track) and the
+    CRH3 values +-30 % (the vehicle): all lowest, all highest, then uniform draws."""
+    ranges = dict(tmem.load_config(["+study=sobol"]).sensitivity.parameters)
+    vehicle = tmem.load_config([]).vehicle
+    for key in PER_LANE_KEYS[6:]:
+        nominal = vehicle[key.split(".")[1]]
+        ranges[key] = [0.7 * nominal, 1.3 * nominal]
+    assert sorted(ranges) == sorted(PER_LANE_KEYS)
+    low, high = (np.array([ranges[k][i] for k in PER_LANE_KEYS]) for i in (0, 1))
+    u = np.random.default_rng(0).uniform(size=(n, len(low)))
+    u[0], u[1] = 0.0, 1.0
+    return pd.DataFrame(low + u * (high - low), columns=list(PER_LANE_KEYS))
+
+
+def test_each_realisation_integrates_its_own_parameters():
+    """Six realisations, each with its own track supports and vehicle, in batches of four
+    lanes (4 + 2): each gives what the config with its row's values gives it alone, to
+    1e-9 relative on every metric and on its recorded series (issue; seen: the same
+    bits, since a lane adds exactly the terms it adds alone), and the same bits in
+    another batch beside other rows; one against the reference engine."""
+    cfg = tmem.load_config(TINY)
+    table = parameter_rows(6)
+    out = tmem.simulate_batch(cfg, range(6), parameters=table)
+    order = [5, 0, 3, 1, 4, 2]
+    again = tmem.simulate_batch(cfg, order, parameters=table.iloc[order])
+    for pos, i in enumerate(order):
+        assert again.metrics[pos] == out.metrics[i]
+    singles = []
+    for i, row in table.iterrows():
+        values = [f"{key}={value!r}" for key, value in row.items()]
+        singles.append(tmem.simulate_batch(tmem.load_config([*TINY, *values]), [i]))
+    for i, single in enumerate(singles):
+        assert set(out.metrics[i]) == set(single.metrics[0])
+        for key, value in single.metrics[0].items():
+            assert out.metrics[i][key] == pytest.approx(value, rel=1e-9, abs=1e-300), (i, key)
+    # The rows differ: a metric that did not move would not show a lane ignoring its own.
+    spread = {k: np.ptp([m[k] for m in out.metrics]) for k in out.metrics[0]}
+    assert spread["rail_displacement_max"] > 0.1 * out.metrics[0]["rail_displacement_max"]
+    recorded = out.records[0]
+    for name in ("contact_force", "rail_under_wheel", "carbody_acceleration", "frames"):
+        theirs = getattr(singles[0].records[0], name)
+        np.testing.assert_allclose(getattr(recorded, name), theirs, rtol=0,
+                                   atol=1e-9 * np.max(np.abs(theirs)), err_msg=name)  # fmt: skip
+    reference = tmem.simulate_batch(
+        tmem.load_config([*TINY, "engine=reference"]), [1], parameters=table.iloc[[1]]
+    )
+    for key, value in reference.metrics[0].items():
+        assert out.metrics[1][key] == pytest.approx(value, rel=1e-9, abs=1e-300), key
+
+
+@pytest.mark.parametrize(
+    "table, message",
+    [
+        (pd.DataFrame({"track.subgrade.kk": [60e6]}), "track.subgrade.kk"),
+        (pd.DataFrame({"track.rail.E": [2e11]}), "not a per-realisation key"),
+        (pd.DataFrame({"track.subgrade.k": [60e6, 70e6]}), "needs one per realisation"),
+        (pd.DataFrame({"track.subgrade.k": [-1.0]}), r"track.subgrade.k=-1.0.*parameters row 0"),
+        ({"track.subgrade.k": [60e6]}, "must be a pandas DataFrame"),
+    ],
+)
+def test_bad_parameters_are_refused_naming_the_key(table, message):
+    """Before any engine runs: a column that is not a per-realisation key, a row count
+    other than the realisations', a value outside its key's range (with its row)."""
+    with pytest.raises(ConfigError, match=message):
+        tmem.simulate_batch(tmem.load_config(TINY), [0], parameters=table)

@@ -7,8 +7,13 @@ import pytest
 from shapes import TINY
 
 import tmem
+from tmem import studies
 from tmem.config import PER_LANE_KEYS
 from tmem.errors import ConfigError
+from tmem.parameters import lane_models
+from tmem.solve.assembly import band_damping_stiffness, band_mass, banded_lu, solve_band
+from tmem.solve.lanes import SupportParts, solve_columns, support_values
+from tmem.solve.runtime import init_taichi
 
 
 def parameter_rows(n: int) -> pd.DataFrame:
@@ -24,6 +29,36 @@ def parameter_rows(n: int) -> pd.DataFrame:
     u = np.random.default_rng(0).uniform(size=(n, len(low)))
     u[0], u[1] = 0.0, 1.0
     return pd.DataFrame(low + u * (high - low), columns=list(PER_LANE_KEYS))
+
+
+def test_support_parts_combine_to_each_models_own_matrices():
+    """The lanes' matrices from the shared parts (C and K affine in the six support
+    values) against each model's own assembly, in two phases, for the scenario's
+    supports and another row's: equal to round-off (1e-13 of the largest entry: the same
+    element terms summed in another order); the solve with their factors against
+    LAPACK's."""
+    init_taichi()  # the factorisation and the solve are Taichi kernels
+    scenario = studies.scenario(tmem.load_config(TINY))
+    plan = scenario.plan
+    parts = SupportParts(scenario.model.track, plan)
+    other = lane_models(scenario, parameter_rows(3).iloc[[2]], 1)[0]
+    for model in (scenario.model, other):
+        track = model.track
+        A, C, dK = parts.bands(support_values(track.params))
+        M = band_mass(track)
+        _, K0 = band_damping_stiffness(track, plan.time(0))
+        for q in (0, 7):
+            Cq, Kq = band_damping_stiffness(track, plan.time(q))
+            Aq = Kq + plan.a0 * M + plan.a1 * Cq
+            for ours, theirs in ((A[q], Aq), (C[q], Cq), (dK[q], K0 - Kq)):
+                assert np.max(np.abs(ours - theirs)) <= 1e-13 * np.max(np.abs(Aq))
+    rows = model.rail_dofs
+    y = solve_columns(banded_lu(A[[0, 7]]), rows)
+    e = np.zeros((track.n_dof, len(rows)))
+    e[rows, np.arange(len(rows))] = 1.0
+    for k, q in enumerate((0, 7)):
+        theirs = solve_band(A[q], e)
+        assert np.max(np.abs(y[k] - theirs)) <= 1e-12 * np.max(np.abs(theirs))
 
 
 def test_each_realisation_integrates_its_own_parameters():

@@ -197,12 +197,13 @@ class Track:
         return idx[idx >= 0]
 
     # -- assembly ---------------------------------------------------------------------
-    def element_matrices(self, lengths) -> np.ndarray:
+    def element_matrices(self, lengths, beams: bool = True) -> np.ndarray:
         """Phase-independent 12x12 element matrices ``[len(lengths), 3, 12, 12]`` (``M``,
         ``C``, ``K``; SI) of elements of the given lengths (m): beams with their
         moving-frame terms and the continuous supports, integrated point by point (the
-        summation order every engine's matrices share). Elementwise over the lengths:
-        each element's matrices have the bits a length on its own gets."""
+        summation order every engine's matrices share); ``beams=False``: the supports'
+        terms alone (:mod:`tmem.solve.lanes`). Elementwise over the lengths: each
+        element's matrices have the bits a length on its own gets."""
         V = self.speed
         le = np.atleast_1d(np.asarray(lengths, dtype=float))
         m, c, k = np.zeros((3, len(le), 12, 12))
@@ -210,7 +211,7 @@ class Track:
         points, weights = gauss(le[:, None])  # weights [len(le), points]
         for q, xi in enumerate(points):
             w = weights[:, q, None, None]
-            for layer, section in enumerate(self.params.sections):
+            for layer, section in enumerate(self.params.sections if beams else ()):
                 lm = layer_integrands(section, xi, le)
                 ix = np.ix_(_layer_slice(layer), _layer_slice(layer))
                 m[:, ix[0], ix[1]] += w * lm.mass

@@ -49,6 +49,7 @@ from tmem.solve.assembly import (
     solve_band,
 )
 from tmem.solve.equilibrium import static_equilibrium
+from tmem.solve.lanes import SupportParts, bare_params, solve_columns, support_values
 from tmem.solve.newton import newton_change
 from tmem.solve.plan import NEWMARK_BETA, Plan
 from tmem.solve.runtime import init_taichi, release
@@ -134,15 +135,31 @@ def diagonals(band: np.ndarray, period: int = 1) -> tuple[tuple[tuple[int, ...],
     ends, as in band storage). A type with no nonzero has no offsets (an undamped
     track's ``C``); the values keep width 1 (a vector field of width zero cannot be
     built)."""
-    n = band.shape[-2]
+    offsets = band_offsets(band_used(band), period)
+    return offsets, diagonal_values(band, offsets)
+
+
+def band_used(band: np.ndarray) -> np.ndarray:
+    """Where band matrices ``band[..., n, WIDTH]`` hold a nonzero (in any): ``[n, WIDTH]``."""
+    return np.abs(band).reshape(-1, *band.shape[-2:]).max(axis=0) > 0
+
+
+def band_offsets(used: np.ndarray, period: int) -> tuple[tuple[int, ...], ...]:
+    """The offsets of :func:`diagonals` from where the matrices hold nonzeros."""
+    n = used.shape[0]
     if n % period:
         raise ValueError(f"{n} rows are not whole periods of {period}")
-    used = np.abs(band).reshape(-1, n, band.shape[-1]).max(axis=0) > 0
     kept = [np.flatnonzero(used[d::period].any(axis=0)) for d in range(period)]
-    values = np.zeros(band.shape[:-1] + (max(1, *(len(k) for k in kept)),))
-    for d, k in enumerate(kept):
-        values[..., d::period, : len(k)] = band[..., d::period, :][..., k]
-    return tuple(tuple(int(j) - BW for j in k) for k in kept), values
+    return tuple(tuple(int(j) - BW for j in k) for k in kept)
+
+
+def diagonal_values(band: np.ndarray, offsets) -> np.ndarray:
+    """The values of :func:`diagonals` at ``offsets`` (one tuple per row type)."""
+    period = len(offsets)
+    values = np.zeros(band.shape[:-1] + (max(1, *(len(k) for k in offsets)),))
+    for d, k in enumerate(offsets):
+        values[..., d::period, : len(k)] = band[..., d::period, :][..., np.array(k, dtype=int) + BW]
+    return values
 
 
 @ti.data_oriented
@@ -217,7 +234,12 @@ class BatchedEngine:
         and the values the kernels are compiled with (``statics``). Raises ValueError if
         the models differ in anything but the per-lane fields."""
         own = {id(m): m for m in models}  # a model repeated (the padding) is computed once
-        arrays = {key: self._model_arrays(m) for key, m in own.items()}
+        if self.per_lane:
+            matrices = self._lane_track_matrices(list(own.values()), self._support_parts(models))
+        else:
+            matrices = [self._track_matrices(m) for m in own.values()]
+        arrays = {key: self._model_arrays(m, mat, self.per_lane)
+                  for (key, m), mat in zip(own.items(), matrices)}  # fmt: skip
         lanes = [arrays[id(m)] for m in models]
         first = lanes[0]
         for name, a in first.items():
@@ -227,9 +249,16 @@ class BatchedEngine:
                 raise ValueError(f"the lanes' models differ in {name}, not a per-lane parameter")
         host = {name: first[name] for name in MATRICES if name in first}
         P = self.period
-        lu_offsets, host["lu_diagonals"] = diagonals(np.stack([a["lu"] for a in lanes]), P)
         m_offsets, host["m_diagonals"] = diagonals(first["m"], P)
-        c_offsets, host["c_diagonals"] = diagonals(np.stack([a["c"] for a in lanes]), P)
+        # The union of the lanes' diagonals; each distinct lane's values once.
+        lu_offsets, c_offsets = (
+            band_offsets(np.any([band_used(a[name]) for a in arrays.values()], axis=0), P)
+            for name in ("lu", "c")
+        )
+        for name, field, offsets in (("lu", "lu_diagonals", lu_offsets),
+                                     ("c", "c_diagonals", c_offsets)):  # fmt: skip
+            values = {key: diagonal_values(a[name], offsets) for key, a in arrays.items()}
+            host[field] = np.stack([values[id(m)] for m in models])
         for name in LANE_FIELDS:
             if name in first:
                 host[name] = np.stack([a[name] for a in lanes])
@@ -273,30 +302,69 @@ class BatchedEngine:
         Z0, F0 = (np.stack([a[name] for a in lanes]) for name in ("Z0", "F0"))
         return {"matrices": host, "Z0": Z0, "F0": F0, "statics": statics}
 
-    def _model_arrays(self, model: Model) -> dict:
-        """The arrays of one model the kernels read (see :meth:`_precompute`): the band
-        matrices in full band storage (``lu`` the factors of ``A_q`` per phase, ``m``,
-        ``c`` per phase), ``y_full`` = ``A_q^-1 B`` over every wheel, the other fields'
-        arrays, and the static equilibrium ``Z0``, ``F0``."""
+    def _support_parts(self, models: list[Model]) -> SupportParts:
+        """The parts the lanes' track matrices combine (:mod:`tmem.solve.lanes`), kept
+        while the lanes' tracks differ only in their supports. Raises ValueError if
+        the lanes' tracks differ in more."""
+        bare = {bare_params(m.track) for m in models}
+        if len(bare) > 1:
+            raise ValueError("the lanes' tracks differ in more than their supports")
+        parts = getattr(self, "_parts", None)
+        if parts is None or parts.bare != next(iter(bare)):
+            parts = self._parts = SupportParts(models[0].track, self.plan)
+            self._unit_probes = [self._probes(parts.uniform(*kc)) for kc in ((1, 0), (0, 1))]
+        return parts
+
+    def _track_matrices(self, model: Model) -> dict:
+        """The band matrices of ``model``'s track in full band storage: ``lu`` the factors
+        of ``A_q`` per phase, ``m``, ``c`` per phase, ``dK`` = ``K_0 - K_q``, and ``y_full``
+        = ``A_q^-1 B`` over every wheel (none for moving loads)."""
         plan = self.plan
         track = model.track
-        n = track.n_dof
         M = band_mass(track)
         bands = [band_damping_stiffness(track, plan.time(q)) for q in range(plan.n_phases)]
         C = np.stack([b[0] for b in bands])
         A = np.stack([b[1] + plan.a0 * M + plan.a1 * b[0] for b in bands])
-        host = {"lu": banded_lu(A), "m": M, "c": C}
+        out = {"lu": banded_lu(A), "m": M, "c": C, "dK": [bands[0][1] - b[1] for b in bands]}
+        if model.n_wheels:
+            nw = model.n_wheels
+            rail_rhs = np.zeros((track.n_dof, nw))
+            rail_rhs[model.rail_dofs, np.arange(nw)] = 1.0
+            out["y_full"] = np.stack([solve_band(a, rail_rhs) for a in A])
+        return out
+
+    def _lane_track_matrices(self, models: list[Model], parts: SupportParts) -> list[dict]:
+        """:meth:`_track_matrices` of each of ``models`` from the lanes' shared ``parts``
+        (to round-off those of each model's own assembly, which a shared engine keeps
+        bit for bit): every lane's factorisations in one kernel call, and its solves."""
+        bands = [parts.bands(support_values(m.track.params)) for m in models]
+        phases = self.plan.n_phases
+        lu = banded_lu(np.concatenate([A for A, _, _ in bands]))
+        lu = lu.reshape(len(models), phases, *parts.M.shape)
+        out = [{"lu": f, "m": parts.M, "c": C, "dK": dK} for f, (_, C, dK) in zip(lu, bands)]
+        if models[0].n_wheels:
+            y = solve_columns(lu.reshape(-1, *parts.M.shape), models[0].rail_dofs)
+            for lane, y_full in zip(out, y.reshape(len(models), phases, *y.shape[1:])):
+                lane["y_full"] = y_full
+        return out
+
+    def _model_arrays(self, model: Model, matrices: dict, lane: bool = False) -> dict:
+        """The arrays of one model the kernels read (see :meth:`_precompute`): its track's
+        ``matrices`` (:meth:`_track_matrices`), the other fields' arrays (``lane``: the
+        probes from the lanes' unit probes), and the static equilibrium ``Z0``, ``F0``."""
+        track = model.track
+        n = track.n_dof
+        host = {name: matrices[name] for name in ("lu", "m", "c")}
+        dK = matrices["dK"]
         nw = model.n_wheels
         # Vehicle block: dense effective matrix, its inverse, and Y for the wheel DOFs.
         if nw:
-            v = model.vehicle
+            plan, v = self.plan, model.vehicle
             a_veh_inv = np.linalg.inv(v.K + plan.a0 * v.M + plan.a1 * v.C)
             e_wheel = np.zeros((v.n_dof, nw))
             e_wheel[v.wheel_dofs, np.arange(nw)] = 1.0
             y_veh = -a_veh_inv @ e_wheel
-            rail_rhs = np.zeros((n, nw))
-            rail_rhs[model.rail_dofs, np.arange(nw)] = 1.0
-            y_full = np.stack([solve_band(a, rail_rhs) for a in A])
+            y_full = matrices["y_full"]
             compliance = y_full[:, model.rail_dofs, :] - y_veh[v.wheel_dofs, :][None]
             host.update(a_veh_inv=a_veh_inv, y_veh=y_veh, y_full=y_full, compliance=compliance)
         # The state is the deviation from static equilibrium, u = Z - Z0: the solves then
@@ -308,15 +376,14 @@ class BatchedEngine:
         # round-off behind as a spurious load.
         Z0, F0 = static_equilibrium(model)
         bf0 = model.B @ F0
-        host["g_track"] = np.stack(
-            [bf0[:n] + band_matvec(bands[0][1] - b[1], Z0[:n]) for b in bands]
-        )
+        host["g_track"] = np.stack([bf0[:n] + band_matvec(d, Z0[:n]) for d in dK])
         host["z0_track"] = Z0[:n]
         layer = np.full(n, -1)
         for i in range(len(LAYERS)):
             layer[track.layer_dofs(i)] = i
         host["layer"], host["rail"] = layer, model.rail_dofs
-        host.update(self._probes(track), Z0=Z0, F0=F0)
+        probes = self._lane_probes(track) if lane else self._probes(track)
+        host.update(probes, Z0=Z0, F0=F0)
         if nw:
             v = model.vehicle
             host.update(g_veh=bf0[n:], delta0=model.compression(Z0, np.zeros(nw)), m_veh=v.M,
@@ -346,6 +413,22 @@ class BatchedEngine:
         groups = [np.full(len(g.dofs), k + 1) for k, g in enumerate(supports)]
         out["support_group"] = np.concatenate(groups)[None]
         return out
+
+    def _lane_probes(self, track) -> dict:
+        """:meth:`_probes` of ``track`` from those of the tracks of unit supports (a
+        probe's load is linear in its support's values; see :meth:`_support_parts`)."""
+        unit_k, unit_c = self._unit_probes
+        p = track.params
+        group = unit_k["support_group"][..., None]  # 1 the mortar, 2 the subgrade
+        k = np.where(group == 1, p.mortar.k, p.subgrade.k)
+        c = np.where(group == 1, p.mortar.c, p.subgrade.c)
+        return {
+            **unit_k,
+            "pad_disp": p.pad.k * unit_k["pad_disp"] + p.pad.c * unit_c["pad_disp"],
+            "pad_vel": p.pad.c * unit_c["pad_vel"],
+            "support_disp": k * unit_k["support_disp"] + c * unit_c["support_disp"],
+            "support_vel": c * unit_c["support_vel"],
+        }
 
     def load(self, model) -> None:
         """Integrate ``model`` from now on (a per-lane engine: a list, one model per

@@ -21,6 +21,9 @@ frames: 400               # layer profiles of each recorded realisation over the
                           # moving-element view; ~6 MB per 400 frames in recording.rrd), >= 0
 sensitivity: null         # a Sobol sensitivity study (python -m tmem.sensitivity; conf/study/sobol.yaml)
 rare_event: null          # P(metric beyond a threshold) by subset simulation (+study=rare_event)
+uncertain: {}             # per-realisation laws of track supports and half-car values, e.g.
+                          # +uncertain.track.subgrade.k.lognormal={median:65e6,cov:0.3}
+                          # (uniform: [low, high]; normal: {mean, sd}; lognormal: {median, cov})
 
 simulation:
   lead_in: 20.0           # m travelled before recording starts

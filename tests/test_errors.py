@@ -73,6 +73,27 @@ CASES = [
     (["rare_event.p0=0.2"], "rare_event.p0=0.2", "add +study=rare_event"),
     (["sensitivity.n_base=4"], "sensitivity.n_base=4", "add +study=sobol"),
     (["n_realisations=1000000000"], "n_realisations=1000000000", "GiB of memory: at most"),
+    # Uncertain inputs: a per-lane key, one law, its values in the key's range, a spread.
+    (["+uncertain.track.subgrade.kk.uniform=[1,2]"], "uncertain.track.subgrade.kk",
+     "not a per-realisation key; one of track.pad.k"),
+    (["+uncertain.track.rail.E.uniform=[1e11,2e11]"], "uncertain.track.rail.E",
+     "not a per-realisation key"),
+    (["+uncertain.track.subgrade.k.weibull={a:1}"], "uncertain.track.subgrade.k",
+     "needs one law: uniform: [low, high]; normal: {mean, sd}; lognormal: {median, cov}"),
+    (["+uncertain.track.subgrade.k.uniform=[100e6,20e6]"], "uncertain.track.subgrade.k.uniform",
+     "needs low < high"),
+    (["+uncertain.track.subgrade.k.uniform=[-1,20e6]"], "uncertain.track.subgrade.k.uniform",
+     "track.subgrade.k must be in (0, 1e+16]"),
+    (["+uncertain.track.pad.k.normal={mean:60e6,sd:0}"], "uncertain.track.pad.k.normal",
+     "its sd must be > 0"),
+    (["+uncertain.vehicle.kp.lognormal={median:1e6,cov:-0.1}"], "uncertain.vehicle.kp.lognormal",
+     "its cov must be > 0"),
+    (["+uncertain.track.subgrade.k.lognormal={median:1e3,cov:0.3}"], "uncertain.track.subgrade.k",
+     "at its 1e-09 quantile the speed reaches the track's critical speed"),
+    (["vehicle=moving_load", "+uncertain.vehicle.kp.uniform=[1e6,2e6]"], "uncertain.vehicle",
+     "the vehicle is moving loads"),
+    (["+study=rare_event", "+uncertain.track.subgrade.k.uniform=[50e6,80e6]"],
+     "uncertain=['track.subgrade.k']", "a rare-event study does not draw uncertain inputs yet"),
 ]  # fmt: skip
 
 

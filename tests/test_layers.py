@@ -30,6 +30,7 @@ ALLOWED = {
     "tmem.config": {"tmem.errors", "tmem.irregularity", "tmem.model"},
     "tmem.store": {"tmem.errors", "tmem.result"},
     "tmem.parameters": {"tmem.config", "tmem.errors", "tmem.model"},
+    "tmem.uncertain": {"tmem.config", "tmem.errors"},
     "tmem.build": {
         "tmem.config",
         "tmem.errors",
@@ -44,8 +45,10 @@ ALLOWED = {
         "tmem.grid",
         "tmem.irregularity",
         "tmem.model",
+        "tmem.parameters",
         "tmem.solve.plan",
         "tmem.store",
+        "tmem.uncertain",
     },  # fmt: skip
     "tmem.report": {"tmem.stats", "tmem.metrics", "tmem.scenario", "tmem.store"},
     "tmem.viz": {"tmem.stats", "tmem.metrics", "tmem.result", "tmem.store"},
@@ -54,6 +57,7 @@ ALLOWED = {
         "tmem.errors",
         "tmem.irregularity",
         "tmem.metrics",
+        "tmem.parameters",
         "tmem.scenario",
         "tmem.store",
         "tmem.solve",

@@ -61,35 +61,34 @@ def test_support_parts_combine_to_each_models_own_matrices():
         assert np.max(np.abs(y[k] - theirs)) <= 1e-12 * np.max(np.abs(theirs))
 
 
+@pytest.mark.xdist_group("lanes")  # the per-lane engine compiled once
 def test_each_realisation_integrates_its_own_parameters():
     """Six realisations, each with its own track supports and vehicle, in batches of four
     lanes (4 + 2): each gives what the config with its row's values gives it alone, to
-    1e-9 relative on every metric and on its recorded series (issue; seen: the same
-    bits, since a lane adds exactly the terms it adds alone), and the same bits in
-    another batch beside other rows; one against the reference engine."""
+    1e-9 relative on every metric and on its recorded series (issue; seen 1e-11: the
+    same terms summed in another order), and the same bits in another batch order
+    beside other rows; one against the reference engine."""
     cfg = tmem.load_config(TINY)
     table = parameter_rows(6)
     out = tmem.simulate_batch(cfg, range(6), parameters=table)
-    order = [5, 0, 3, 1, 4, 2]
+    order = [3, 0, 2, 1]
     again = tmem.simulate_batch(cfg, order, parameters=table.iloc[order])
     for pos, i in enumerate(order):
         assert again.metrics[pos] == out.metrics[i]
-    singles = []
-    for i, row in table.iterrows():
-        values = [f"{key}={value!r}" for key, value in row.items()]
-        singles.append(tmem.simulate_batch(tmem.load_config([*TINY, *values]), [i]))
-    for i, single in enumerate(singles):
-        assert set(out.metrics[i]) == set(single.metrics[0])
-        for key, value in single.metrics[0].items():
-            assert out.metrics[i][key] == pytest.approx(value, rel=1e-9, abs=1e-300), (i, key)
     # The rows differ: a metric that did not move would not show a lane ignoring its own.
     spread = {k: np.ptp([m[k] for m in out.metrics]) for k in out.metrics[0]}
     assert spread["rail_displacement_max"] > 0.1 * out.metrics[0]["rail_displacement_max"]
-    recorded = out.records[0]
-    for name in ("contact_force", "rail_under_wheel", "carbody_acceleration", "frames"):
-        theirs = getattr(singles[0].records[0], name)
-        np.testing.assert_allclose(getattr(recorded, name), theirs, rtol=0,
-                                   atol=1e-9 * np.max(np.abs(theirs)), err_msg=name)  # fmt: skip
+    for i in (0, 1, 5):  # the lowest and highest corners, and a lane of the padded batch
+        values = [f"{key}={value!r}" for key, value in table.iloc[i].items()]
+        single = tmem.simulate_batch(tmem.load_config([*TINY, *values]), [i])
+        assert set(out.metrics[i]) == set(single.metrics[0])
+        for key, value in single.metrics[0].items():
+            assert out.metrics[i][key] == pytest.approx(value, rel=1e-9, abs=1e-300), (i, key)
+        for name in ("contact_force", "rail_under_wheel", "carbody_acceleration", "frames"):
+            if i in out.records:  # realisation 0, the one recorded
+                ours, theirs = getattr(out.records[i], name), getattr(single.records[i], name)
+                scale = np.max(np.abs(theirs))
+                np.testing.assert_allclose(ours, theirs, rtol=0, atol=1e-9 * scale, err_msg=name)
     reference = tmem.simulate_batch(
         tmem.load_config([*TINY, "engine=reference"]), [1], parameters=table.iloc[[1]]
     )

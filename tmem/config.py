@@ -315,6 +315,7 @@ class TmemConfig:
     frames: int = count(0)
     sensitivity: SensitivityConfig | None = None
     rare_event: RareEventConfig | None = None
+    uncertain: dict[str, Any] = field(default_factory=dict)
 
 
 def register() -> None:
@@ -366,11 +367,19 @@ def _schema_of(hint, value):
 def check_key(name: str, value) -> None:
     """``value`` of the dotted key ``name`` (a half car's, under ``vehicle``) within its
     choices or range, as :func:`checked` checks it."""
+    _check_value(name, value, _metadata(name))
+
+
+def key_range(name: str) -> Range:
+    """The valid range of the dotted key ``name`` (a number's)."""
+    return _metadata(name)["range"]
+
+
+def _metadata(name: str) -> dict:
     schema, (*path, last) = TmemConfig, name.split(".")
     for part in path:
         schema = _schema_of(typing.get_type_hints(schema)[part], {"type": "half_car"})
-    meta = next(f.metadata for f in dataclasses.fields(schema) if f.name == last)
-    _check_value(name, value, meta)
+    return next(f.metadata for f in dataclasses.fields(schema) if f.name == last)
 
 
 def checked(cfg) -> TmemConfig:

@@ -39,10 +39,10 @@ def grid_point(overrides: list[str], cfg: DictConfig) -> dict:
             continue
         value = OmegaConf.select(cfg, key)
         if isinstance(value, DictConfig) or value is None:
-            value = o.value()
-        elif not isinstance(value, (int, float, str, bool)):
-            value = OmegaConf.to_container(value)
-            value = json.dumps(value)
+            value = o.value()  # a group's option, or a mapping given whole (a law)
+        if not isinstance(value, (int, float, str, bool)):
+            plain = OmegaConf.to_container(value) if OmegaConf.is_config(value) else value
+            value = json.dumps(plain)
         point[key] = value
     return point
 

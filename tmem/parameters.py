@@ -80,13 +80,22 @@ def checked_table(scenario, parameters, n: int) -> pd.DataFrame:
                 check_key(key, float(value))
             except ConfigError as err:
                 raise ConfigError(key, float(value), f"{err.valid} (parameters row {i})") from None
-    # The critical speed grows with every support's stiffness: the softest row's bounds all.
     softest = {k: table[k].min() for k in table.columns if k.startswith("track.")}
-    v_cr = critical_speed(track_params(scenario.model.track.params, softest))
-    if not scenario.plan.speed < v_cr:
-        keys = ", ".join(sorted(softest)) or "track"
-        raise ConfigError(
-            "parameters", keys,
-            f"at their lowest the speed reaches the track's critical speed, {v_cr * 3.6:.0f} km/h",
-        )  # fmt: skip
+    check_critical_speed(scenario.model.track.params, scenario.plan.speed, softest,
+                         "parameters: ", "its lowest")  # fmt: skip
     return table
+
+
+def check_critical_speed(params, speed: float, softest: dict, prefix: str, where: str) -> None:
+    """Refuse supports whose softest values (``softest``: key -> value, SI) bring the
+    track's critical speed down to ``speed`` (m/s): the critical speed grows with every
+    support's stiffness, so the softest bound them all. The error names each key after
+    ``prefix`` and says ``where`` the values lie (``"its lowest"``)."""
+    v_cr = critical_speed(track_params(params, softest))
+    if not speed < v_cr:
+        names = ", ".join(f"{prefix}{k}" for k in softest) or "track"
+        values = [float(v) for v in softest.values()]
+        raise ConfigError(
+            names, values[0] if len(values) == 1 else values,
+            f"at {where} the speed reaches the track's critical speed, {v_cr * 3.6:.0f} km/h",
+        )  # fmt: skip

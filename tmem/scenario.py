@@ -32,7 +32,13 @@ from tmem.errors import ConfigError, TmemError
 from tmem.grid import stream_seed
 from tmem.irregularity import MeasuredIrregularity, RandomIrregularity
 from tmem.model import Model
+from tmem.parameters import check_critical_speed
 from tmem.solve.plan import Plan
+from tmem.uncertain import Uncertain, draw, parse
+
+#: A law's quantile the gate checks against the critical speed (a draw below it: one in
+#: 1e9 realisations, each refused on its own when its batch is built).
+SOFTEST_QUANTILE = 1e-9
 
 
 @dataclass(frozen=True)
@@ -122,6 +128,7 @@ class Scenario:
     record: tuple[int, ...]
     frames: int
     config: dict
+    uncertain: tuple[Uncertain, ...] = ()
 
     @classmethod
     def from_config(cls, cfg: DictConfig) -> Scenario:
@@ -141,6 +148,14 @@ class Scenario:
             )  # fmt: skip
         if model.n_wheels and irr is not None:
             check_ramp(plan)
+        uncertain = parse(c.uncertain)
+        if any(u.key.startswith("vehicle.") for u in uncertain) and model.vehicle is None:
+            raise ConfigError("uncertain.vehicle", c.uncertain["vehicle"],
+                              "the vehicle is moving loads, with no such keys")  # fmt: skip
+        softest = {u.key: float(u.distribution.ppf(SOFTEST_QUANTILE))
+                   for u in uncertain if u.key.startswith("track.")}  # fmt: skip
+        check_critical_speed(model.track.params, plan.speed, softest, "uncertain.",
+                             f"its {SOFTEST_QUANTILE:g} quantile")  # fmt: skip
         scenario = cls(
             model=model,
             plan=plan,
@@ -155,6 +170,7 @@ class Scenario:
             record=record,
             frames=c.frames,
             config=OmegaConf.to_container(cfg, resolve=True),
+            uncertain=uncertain,
         )
         scenario.profiles(scenario.seed, [])  # the irregularity covers the run
         return scenario
@@ -182,6 +198,11 @@ class Scenario:
         r = self.model.wheel_positions
         x0 = self.model.track.x_start + r.min()
         return x0, r.max() - r.min() + self.plan.speed * self.plan.time(self.plan.n_steps)
+
+    def parameters(self, seed: int, realisations):
+        """Each realisation's own values of the uncertain keys, a row per realisation
+        (None: nothing uncertain): drawn from ``(seed, i)`` with its profile."""
+        return draw(self.uncertain, seed, realisations) if self.uncertain else None
 
     def profile(self, realisation: int):
         """The profile of one realisation outside a sweep (stream ``(seed, realisation)``
@@ -211,6 +232,7 @@ def describe(c: TmemConfig) -> tuple[str, ...]:
     spectrum = irr.type + (f", {irr.percentile:g} %" if irr.type == "chinese" else "")
     if irr.amplitudes == "gaussian":
         spectrum += ", Gaussian amplitudes"
+    uncertain = [f"- uncertain, each realisation its own: {u.text()}" for u in parse(c.uncertain)]
     return (
         f"- speed {c.speed_kmh:g} km/h; seed {c.seed}, "
         f"common random numbers {'on' if c.crn else 'off'}",
@@ -219,4 +241,5 @@ def describe(c: TmemConfig) -> tuple[str, ...]:
         f"subgrade k3 = {t.subgrade.k:.4g} N/m^2, c3 = {t.subgrade.c:.4g} N s/m^2",
         f"- irregularity: {spectrum}; {c.simulation.travel:g} m recorded after "
         f"{c.simulation.lead_in:g} m lead-in",
+        *uncertain,
     )

@@ -319,8 +319,10 @@ def _load_yaml(path: Path):
 
 
 def metric_columns(rows: pd.DataFrame, point: dict) -> list[str]:
-    """The metric columns of a job's rows: neither identifiers nor grid coordinates."""
-    return [c for c in rows.columns if c not in ID_COLUMNS and c not in point]
+    """The metric columns of a job's rows: neither identifiers nor grid coordinates nor a
+    realisation's own inputs (columns named by a dotted config key, ``track.subgrade.k``;
+    no metric's name has a dot)."""
+    return [c for c in rows.columns if c not in ID_COLUMNS and c not in point and "." not in c]
 
 
 def read_config(run_dir) -> dict:

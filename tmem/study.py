@@ -16,6 +16,7 @@ from tqdm import tqdm
 from tmem import stats
 from tmem.errors import ConfigError, ConvergenceError, TmemError
 from tmem.metrics import metric_names
+from tmem.parameters import lane_models
 from tmem.scenario import Outputs, Scenario, Solver, Statistics
 from tmem.store import ID_COLUMNS, Store, check_compatible, existing_ancestor, metric_columns
 
@@ -150,10 +151,18 @@ class BatchRunner:
 
     def run(self, realisations, models=None):
         """Integrate up to ``batch_size`` realisations: a :class:`BatchOutput`
-        (``models``: one per realisation, see :meth:`run_profiles`)."""
+        (``models``: one per realisation, see :meth:`run_profiles`; by default each
+        realisation's own if some key is uncertain)."""
         realisations = [int(r) for r in realisations]
         profiles = self.scenario.profiles(self.seed, realisations)
+        table = self.parameters(realisations)
+        if models is None and table is not None:
+            models = lane_models(self.scenario, table, len(realisations))
         return self.run_profiles(realisations, profiles, models)
+
+    def parameters(self, realisations):
+        """The realisations' own values of the uncertain keys (None: none uncertain)."""
+        return self.scenario.parameters(self.seed, realisations)
 
     def run_profiles(self, labels, profiles, models=None):
         """Integrate up to ``batch_size`` realisations on the given ``profiles``
@@ -222,7 +231,8 @@ class BatchRunner:
     def columns(self, point: dict) -> list[str]:
         """The columns of a stored row: grid coordinates, identifiers, metrics."""
         model = self.scenario.model
-        return [*point, *ID_COLUMNS, *metric_names(model.n_wheels, model.n_cars)]
+        inputs = [u.key for u in self.scenario.uncertain]
+        return [*point, *ID_COLUMNS, *inputs, *metric_names(model.n_wheels, model.n_cars)]
 
 
 def check_capacity(scenario: Scenario, run_dir, n_columns: int) -> None:
@@ -349,6 +359,9 @@ def run_study(
                 for r, result in out.records.items():
                     store.write_record(r, result, runner.irregularity(r))
                 rows = pd.DataFrame(out.metrics)
+                inputs = runner.parameters(realisations)
+                if inputs is not None:
+                    rows = pd.concat([inputs, rows], axis=1)
                 rows.insert(0, "seed", runner.seed)
                 rows.insert(0, "realisation", realisations)
                 for i, (key, value) in enumerate(point.items()):

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from tmem.errors import ConfigError
 from tmem.report import console_table
 from tmem.scenario import Outputs, Scenario, Statistics
 from tmem.store import Store
@@ -71,6 +72,14 @@ class Summary:
 def scenario(cfg) -> Scenario:
     """The scenario of a composed config (the gate)."""
     return Scenario.from_config(cfg)
+
+
+def refuse_uncertain(scenario, study: str) -> None:
+    """Refuse uncertain inputs in ``study``, which does not draw them yet (a plain study
+    and a sweep of plain studies do)."""
+    if scenario.uncertain:
+        keys = [u.key for u in scenario.uncertain]
+        raise ConfigError("uncertain", keys, f"{study} does not draw uncertain inputs yet")
 
 
 def check(scenario, run_dir, point: dict | None = None) -> None:

@@ -48,6 +48,7 @@ from tmem.store import (  # noqa: E402
     write_config,
 )
 from tmem.store import without as config_without  # noqa: E402
+from tmem.studies.plain import refuse_uncertain  # noqa: E402
 from tmem.studies.sweep import jobs  # noqa: E402
 from tmem.viz.recording import (  # noqa: E402
     log_records,
@@ -483,6 +484,7 @@ def scenario(cfg):
 
 def check(scenario, run_dir, point: dict | None = None) -> None:
     """Everything a run checks before it writes: the settings, the run directory."""
+    refuse_uncertain(scenario, "a rare-event study")
     config = config_without(scenario.config, ("hydra",))
     if Settings.of(scenario).method == "mixture":
         from tmem.studies import importance

@@ -218,6 +218,7 @@ def scenario(cfg: DictConfig) -> Scenario:
 
 def check(scenario: Scenario, run_dir, point: dict | None = None) -> None:
     """Everything a sample checks before it writes: a plain study's checks."""
+    plain.refuse_uncertain(scenario, "a Sobol study")
     plain.check(scenario, run_dir, point)
 
 

@@ -149,12 +149,24 @@ def write_study_recording(run_dir, rows, summary, point: dict, confidence: float
         lines = [f"# {title}", ""]
         if scene is not None:
             lines += [*scene[0]["description"], f"- {len(rows)} realisations", ""]
+        lines += _own_inputs(rows, sorted(records), point)
         lines.append(markdown_table(_headline_table(summary, confidence)))
         lines += ["", "Every statistic of every metric: `summary.csv` (SI units)."]
         rec.log("summary", text_document("\n".join(lines)), static=True)
 
     blueprint = study_blueprint(sorted(records), frames, samples, metrics, scene)
     return save_recording(Path(run_dir) / "recording.rrd", log, blueprint)
+
+
+def _own_inputs(rows: pd.DataFrame, recorded, point: dict) -> list[str]:
+    """Lines naming the recorded realisations' own values of the uncertain keys (the
+    rows' columns named by a dotted key that is no grid coordinate), if any."""
+    inputs = [c for c in rows.columns if "." in c and c not in point]
+    shown = rows[rows["realisation"].isin(recorded)] if inputs else rows.iloc[:0]
+    lines = [f"- realisation {int(r['realisation'])}: "
+             + ", ".join(f"{k} = {r[k]:.4g}" for k in inputs)
+             for r in shown.to_dict("records")]  # fmt: skip
+    return [*lines, ""] if lines else []
 
 
 def _headline_table(summary: pd.DataFrame, confidence: float) -> pd.DataFrame:

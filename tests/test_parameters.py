@@ -12,7 +12,7 @@ from tmem.config import PER_LANE_KEYS
 from tmem.errors import ConfigError
 from tmem.parameters import lane_models
 from tmem.solve.assembly import band_damping_stiffness, band_mass, banded_lu, solve_band
-from tmem.solve.lanes import SupportParts, solve_columns, support_values
+from tmem.solve.lanes import DAMPERS, SupportParts, solve_columns, support_values
 from tmem.solve.runtime import init_taichi
 
 
@@ -33,10 +33,10 @@ def parameter_rows(n: int) -> pd.DataFrame:
 
 def test_support_parts_combine_to_each_models_own_matrices():
     """The lanes' matrices from the shared parts (C and K affine in the six support
-    values) against each model's own assembly, in two phases, for the scenario's
-    supports and another row's: equal to round-off (1e-13 of the largest entry: the same
-    element terms summed in another order); the solve with their factors against
-    LAPACK's."""
+    values; C also as the kernel combines its dampers' parts) against each model's own
+    assembly, in two phases, for the scenario's supports and another row's: equal to
+    round-off (1e-13 of the largest entry: the same element terms summed in another
+    order); the solve with their factors against LAPACK's."""
     init_taichi()  # the factorisation and the solve are Taichi kernels
     scenario = studies.scenario(tmem.load_config(TINY))
     plan = scenario.plan
@@ -50,8 +50,13 @@ def test_support_parts_combine_to_each_models_own_matrices():
         for q in (0, 7):
             Cq, Kq = band_damping_stiffness(track, plan.time(q))
             Aq = Kq + plan.a0 * M + plan.a1 * Cq
-            for ours, theirs in ((A[q], Aq), (C[q], Cq), (dK[q], K0 - Kq)):
+            c1, c2, c3 = support_values(track.params)[list(DAMPERS)]
+            d = parts.dampers()  # as the per-lane kernel combines them
+            Cd = d["beams"] + c1 * d["pads"][q] + c2 * d["mortar"] + c3 * d["subgrade"]
+            for ours, theirs in ((A[q], Aq), (C[q], Cq), (Cd, Cq), (dK[q], K0 - Kq)):
                 assert np.max(np.abs(ours - theirs)) <= 1e-13 * np.max(np.abs(Aq))
+    # A stiffness enters no damping: C holds the dampers' parts alone.
+    assert not parts.C_j[[0, 2, 4]].any() and not parts.C_pads[0].any()
     rows = model.rail_dofs
     y = solve_columns(banded_lu(A[[0, 7]]), rows)
     e = np.zeros((track.n_dof, len(rows)))

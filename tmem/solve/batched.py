@@ -49,7 +49,7 @@ from tmem.solve.assembly import (
     solve_band,
 )
 from tmem.solve.equilibrium import static_equilibrium
-from tmem.solve.lanes import SupportParts, bare_params, solve_columns, support_values
+from tmem.solve.lanes import DAMPERS, SupportParts, bare_params, solve_columns, support_values
 from tmem.solve.newton import newton_change
 from tmem.solve.plan import NEWMARK_BETA, Plan
 from tmem.solve.runtime import init_taichi, release
@@ -57,6 +57,10 @@ from tmem.solve.runtime import init_taichi, release
 CPU_CHUNK = 512
 #: Steps per kernel launch (bounds the wait for a KeyboardInterrupt to about a second).
 STEPS_PER_LAUNCH = 1024
+#: A per-lane engine's parts of ``C_q`` (:meth:`SupportParts.dampers`; a shared engine
+#: holds ``C_q`` itself, ``c_diagonals``), shared by the lanes, which scale them by their
+#: own dampers' values (``c_lane``).
+DAMPING_PARTS = ("c_beams", "c_pads", "c_mortar", "c_subgrade")
 #: The numpy code's interpolation and Newton stop, compiled into the kernels.
 catmull_rom_ti = ti.func(catmull_rom)
 newton_change_ti = ti.func(newton_change)
@@ -67,7 +71,7 @@ MATRICES = ("lu_diagonals", "m_diagonals", "c_diagonals", "g_track", "z0_track",
             "y_track", "y_start", "compliance", "y_veh", "a_veh_inv", "m_veh", "c_veh",
             "k_veh", "g_veh", "z0_veh", "delta0", "wheel", "r_wheel", "f0", "pad_dofs",
             "pad_disp", "pad_vel", "pad_valid", "support_dofs", "support_disp", "support_vel",
-            "support_group")  # fmt: skip
+            "support_group", *DAMPING_PARTS, "c_lane")  # fmt: skip
 #: ... and of those, the integer ones (indices), those kept in float64 (the static wheel
 #: forces, where the contact Newton starts) and the band matrices, a vector per row.
 INDICES = ("layer", "rail", "wheel", "y_start", "pad_dofs", "pad_valid", "support_dofs",
@@ -76,12 +80,12 @@ WIDE = ("f0",)
 #: The fields a lane holds of its own in an engine whose lanes carry their own parameters
 #: (``BatchedEngine(per_lane=True)``): a vector of lanes per entry behind a block axis,
 #: but for those read per realisation (the contact Newton's), a row per lane.
-LANE_FIELDS = ("lu_diagonals", "c_diagonals", "g_track", "z0_track", "y_track", "y_veh",
+LANE_FIELDS = ("lu_diagonals", "c_lane", "g_track", "z0_track", "y_track", "y_veh",
                "a_veh_inv", "m_veh", "c_veh", "k_veh", "g_veh", "z0_veh", "delta0", "pad_disp",
                "pad_vel", "support_disp", "support_vel", "compliance", "f0")  # fmt: skip
 PER_REALISATION = ("compliance", "f0")
 ROWS = ("lu_diagonals", "m_diagonals", "c_diagonals", "pad_dofs", "pad_disp", "pad_vel",
-        "support_dofs", "support_disp", "support_vel")  # fmt: skip
+        "support_dofs", "support_disp", "support_vel", *DAMPING_PARTS)  # fmt: skip
 #: How the band matrices' rows are compiled (``BatchedEngine(diagonals=...)``): every row
 #: with the diagonals any row uses, or each DOF type of a node with its own.
 ROW_PERIOD = {"shared": 1, "per_dof_type": DOFS_PER_NODE}
@@ -251,14 +255,16 @@ class BatchedEngine:
         P = self.period
         m_offsets, host["m_diagonals"] = diagonals(first["m"], P)
         # The union of the lanes' diagonals; each distinct lane's values once.
-        lu_offsets, c_offsets = (
-            band_offsets(np.any([band_used(a[name]) for a in arrays.values()], axis=0), P)
-            for name in ("lu", "c")
-        )
-        for name, field, offsets in (("lu", "lu_diagonals", lu_offsets),
-                                     ("c", "c_diagonals", c_offsets)):  # fmt: skip
-            values = {key: diagonal_values(a[name], offsets) for key, a in arrays.items()}
-            host[field] = np.stack([values[id(m)] for m in models])
+        lu_offsets = band_offsets(np.any([band_used(a["lu"]) for a in arrays.values()], 0), P)
+        values = {key: diagonal_values(a["lu"], lu_offsets) for key, a in arrays.items()}
+        host["lu_diagonals"] = np.stack([values[id(m)] for m in models])
+        if self.per_lane:  # C_q from its parts, scaled by each lane's dampers
+            c_offsets, damping = self._damping
+            host.update(damping)
+            dampers = [support_values(m.track.params)[list(DAMPERS)] for m in models]
+            host["c_lane"] = np.stack(dampers)
+        else:
+            c_offsets, host["c_diagonals"] = diagonals(first["c"], P)
         for name in LANE_FIELDS:
             if name in first:
                 host[name] = np.stack([a[name] for a in lanes])
@@ -313,6 +319,11 @@ class BatchedEngine:
         if parts is None or parts.bare != next(iter(bare)):
             parts = self._parts = SupportParts(models[0].track, self.plan)
             self._unit_probes = [self._probes(parts.uniform(*kc)) for kc in ((1, 0), (0, 1))]
+            rows = parts.dampers()
+            used = np.any([band_used(a) for a in rows.values()], axis=0)
+            offsets = band_offsets(used, self.period)
+            self._damping = offsets, {f"c_{name}": diagonal_values(a, offsets)
+                                      for name, a in rows.items()}  # fmt: skip
         return parts
 
     def _track_matrices(self, model: Model) -> dict:
@@ -341,7 +352,7 @@ class BatchedEngine:
         phases = self.plan.n_phases
         lu = banded_lu(np.concatenate([A for A, _, _ in bands]))
         lu = lu.reshape(len(models), phases, *parts.M.shape)
-        out = [{"lu": f, "m": parts.M, "c": C, "dK": dK} for f, (_, C, dK) in zip(lu, bands)]
+        out = [{"lu": f, "m": parts.M, "dK": dK} for f, (_, _, dK) in zip(lu, bands)]
         if models[0].n_wheels:
             y = solve_columns(lu.reshape(-1, *parts.M.shape), models[0].rail_dofs)
             for lane, y_full in zip(out, y.reshape(len(models), phases, *y.shape[1:])):
@@ -354,7 +365,7 @@ class BatchedEngine:
         probes from the lanes' unit probes), and the static equilibrium ``Z0``, ``F0``."""
         track = model.track
         n = track.n_dof
-        host = {name: matrices[name] for name in ("lu", "m", "c")}
+        host = {name: matrices[name] for name in ("lu", "m", "c") if name in matrices}
         dK = matrices["dK"]
         nw = model.n_wheels
         # Vehicle block: dense effective matrix, its inverse, and Y for the wheel DOFs.
@@ -653,6 +664,19 @@ class BatchedEngine:
             return f[i, j][k]
 
     @ti.func
+    def damping(self, b, q, i, k: ti.template()):
+        """Value ``k`` of row ``i`` of ``C_q`` as block ``b`` reads it: shared, or in a
+        per-lane engine the beams' part plus each damper's scaled by the lanes' own value
+        (``c_lane``: c1, c2, c3), so that no lane streams a ``C_q`` of its own."""
+        if ti.static(self.per_lane):
+            own = ti.static(self.c_lane)
+            pads = own[b, 0] * self.c_pads[q, i][k]
+            return self.c_beams[i][k] + pads + (own[b, 1] * self.c_mortar[i][k]
+                                                + own[b, 2] * self.c_subgrade[i][k])  # fmt: skip
+        else:
+            return self.c_diagonals[q, i][k]
+
+    @ti.func
     def lane_entry(self, f: ti.template(), b, lane, i):
         """``f[i]`` of one lane (a number)."""
         if ti.static(self.per_lane):
@@ -706,8 +730,7 @@ class BatchedEngine:
                     for k, offset in ti.static(enumerate(self.m_offsets[d])):
                         acc += m_row[k] * self.p_pred[b, i + offset]
                     for k, offset in ti.static(enumerate(self.c_offsets[d])):
-                        c = self.row_entry(self.c_diagonals, b, q, i, k)
-                        acc += c * self.s_pred[b, i + offset]
+                        acc += self.damping(b, q, i, k) * self.s_pred[b, i + offset]
                     self.z_star[b, i] = self.lower_terms(b, q, i, d, acc)
         self.back_substitution(b, q)
 

@@ -24,6 +24,8 @@ from tmem.solve.plan import Plan
 
 #: The support values in ``theta``'s order: (support, "k" or "c").
 VALUES = tuple((s, v) for s in ("pad", "mortar", "subgrade") for v in ("k", "c"))
+#: Where the dampers' values sit in ``theta`` (only they enter ``C``).
+DAMPERS = (1, 3, 5)
 
 
 def support_values(params: TrackParams) -> np.ndarray:
@@ -73,6 +75,14 @@ class SupportParts:
 
     def _band(self, blocks: np.ndarray) -> np.ndarray:
         return restrict_band(gather(blocks), self.track.free)
+
+    def dampers(self) -> dict:
+        """The parts of ``C_q`` (band storage): the beams' ``[n, WIDTH]``, then per damper
+        (``DAMPERS``) the unit terms, the pads' per phase ``[phases, n, WIDTH]``:
+        ``C_q = beams + c1 pads_q + c2 mortar + c3 subgrade``."""
+        pad, mortar, subgrade = DAMPERS
+        return {"beams": self.C_beams, "pads": self.C_j[pad][None] + self.C_pads[1],
+                "mortar": self.C_j[mortar], "subgrade": self.C_j[subgrade]}  # fmt: skip
 
     def bands(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(A, C, K_0 - K_q)`` ``[phases, n, WIDTH]`` of one lane of values ``theta``."""

@@ -92,6 +92,8 @@ CASES = [
      "at its 1e-09 quantile the speed reaches the track's critical speed"),
     (["vehicle=moving_load", "+uncertain.vehicle.kp.uniform=[1e6,2e6]"], "uncertain.vehicle",
      "the vehicle is moving loads"),
+    (["track.subgrade.k=40e6", "+uncertain.track.subgrade.k.uniform=[30e6,50e6]"],
+     "track.subgrade.k=40000000.0", "is uncertain (uncertain.track.subgrade.k): set it one way"),
     (["+study=rare_event", "+uncertain.track.subgrade.k.uniform=[50e6,80e6]"],
      "uncertain=['track.subgrade.k']", "a rare-event study does not draw uncertain inputs yet"),
 ]  # fmt: skip

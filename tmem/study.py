@@ -264,8 +264,13 @@ def check_capacity(scenario: Scenario, run_dir, n_columns: int) -> None:
 
 def prepare(scenario: Scenario, run_dir, point: dict | None = None) -> BatchRunner:
     """Every check a study makes before it writes anything beyond those of the scenario:
-    the size of the study, the run directory. Returns the runner."""
+    a key both uncertain and set to a value (a grid's: the value would not be used), the
+    size of the study, the run directory. Returns the runner."""
     point = dict(point or {})
+    for u in scenario.uncertain:
+        if u.key in point:
+            both = f"is uncertain (uncertain.{u.key}): set it one way, not both"
+            raise ConfigError(u.key, point[u.key], both)
     runner = BatchRunner(scenario, seed=scenario.stream(point))
     check_capacity(scenario, run_dir, len(runner.columns(point)))
     check_compatible(Path(run_dir), scenario.config)

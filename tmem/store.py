@@ -58,6 +58,7 @@ LATER_KEYS = {
     "vehicle.car_length": 24.175,
     "vehicle.coupler_k": 0.0,
     "vehicle.coupler_c": 0.0,
+    "uncertain": {},
 }
 #: Later keys of one kind of a config group only (``head: (key, value)``).
 LATER_KEYS_OF = {"vehicle": ("type", "half_car")}

@@ -232,13 +232,22 @@ def describe(c: TmemConfig) -> tuple[str, ...]:
     spectrum = irr.type + (f", {irr.percentile:g} %" if irr.type == "chinese" else "")
     if irr.amplitudes == "gaussian":
         spectrum += ", Gaussian amplitudes"
-    uncertain = [f"- uncertain, each realisation its own: {u.text()}" for u in parse(c.uncertain)]
+    laws = parse(c.uncertain)
+    uncertain = [f"- uncertain, each realisation its own: {u.text()}" for u in laws]
+    drawn = {u.key for u in laws}
+
+    def value(layer: str, v: str, unit: str) -> str:
+        """A support value as the report states it (an uncertain one by its law, below)."""
+        x = getattr(getattr(t, layer), v)
+        return "uncertain" if f"track.{layer}.{v}" in drawn else f"{x:.4g} {unit}"
+
     return (
         f"- speed {c.speed_kmh:g} km/h; seed {c.seed}, "
         f"common random numbers {'on' if c.crn else 'off'}",
-        f"- pads {t.pads}, k1 = {t.pad.k:.4g} N/m, c1 = {t.pad.c:.4g} N s/m; "
-        f"mortar k2 = {t.mortar.k:.4g} N/m^2, c2 = {t.mortar.c:.4g} N s/m^2; "
-        f"subgrade k3 = {t.subgrade.k:.4g} N/m^2, c3 = {t.subgrade.c:.4g} N s/m^2",
+        f"- pads {t.pads}, k1 = {value('pad', 'k', 'N/m')}, c1 = {value('pad', 'c', 'N s/m')}; "
+        f"mortar k2 = {value('mortar', 'k', 'N/m^2')}, c2 = {value('mortar', 'c', 'N s/m^2')}; "
+        f"subgrade k3 = {value('subgrade', 'k', 'N/m^2')}, "
+        f"c3 = {value('subgrade', 'c', 'N s/m^2')}",
         f"- irregularity: {spectrum}; {c.simulation.travel:g} m recorded after "
         f"{c.simulation.lead_in:g} m lead-in",
         *uncertain,

@@ -65,6 +65,9 @@ def test_a_plain_study_draws_stores_and_integrates_each_realisations_values(tmp_
     report = (tmp_path / "report.md").read_text()
     assert "track.subgrade.k lognormal (median 6.5e+07, CoV 0.3)" in report
     assert "subgrade k3 = uncertain, c3 = 9e+04 N s/m^2" in report  # not the config's k3
+    # tmem.simulate draws the realisation's own values too (the same lane arithmetic).
+    recorded = tmem.simulate(cfg, realisation=3).metrics
+    assert all(recorded[key] == rows[key].iloc[3] for key in recorded)
     for i in (0, 3):
         own = [f"{k}={v!r}" for k, v in drawn.iloc[i].items()]
         alone = tmem.simulate_batch(tmem.load_config([*TINY, *own]), [i]).metrics[0]

@@ -98,17 +98,22 @@ def simulate(cfg: DictConfig | Scenario, realisation: int = 0, irregularity=None
     callable ``z(x)`` (m, rail top raised positive) of the ground coordinate ``x`` (m),
     overriding the configured irregularity (reference engine only for arbitrary
     callables; the batched engine takes sampled profiles). ``realisation`` selects the
-    random stream ``(cfg.seed, realisation)``.
+    random stream ``(cfg.seed, realisation)``, with its own values of any uncertain key.
     """
+    from tmem.parameters import lane_models
     from tmem.study import batched_engine, newton_keys, reference_engine
 
     scenario = _scenario(cfg)
     if irregularity is None:
         irregularity = scenario.profile(realisation)
+    own = scenario.parameters(scenario.stream({}), [realisation])
+    models = None if own is None else lane_models(scenario, own, 1)
     with newton_keys(scenario.solver):
         if scenario.engine == "reference" or not _is_sampled(irregularity):
-            return reference_engine(scenario).run(irregularity)
-        engine = batched_engine(scenario, 1, [realisation], irregularity)
+            return reference_engine(scenario, None if models is None else models[0]).run(
+                irregularity
+            )
+        engine = batched_engine(scenario, 1, [realisation], irregularity, models)
         return engine.run([realisation], [irregularity]).records[realisation]
 
 

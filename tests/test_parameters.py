@@ -116,3 +116,20 @@ def test_bad_parameters_are_refused_naming_the_key(table, message):
     other than the realisations', a value outside its key's range (with its row)."""
     with pytest.raises(ConfigError, match=message):
         tmem.simulate_batch(tmem.load_config(TINY), [0], parameters=table)
+
+
+@pytest.mark.slow(reason="compiles two more per-lane engine shapes, about 40 s")
+def test_one_process_integrates_lanes_of_another_vehicle_after_the_first():
+    """Per-lane batches of one car, moving loads, two cars and one car again in one
+    process (each engine closed for the next shape): each lane as its config alone,
+    1e-9 (seen 5e-12 at most)."""
+    table = parameter_rows(3)
+    for extra, columns in ([], PER_LANE_KEYS), (["vehicle=moving_load"], PER_LANE_KEYS[:6]), (
+        ["vehicle.cars=2"], PER_LANE_KEYS), ([], PER_LANE_KEYS):  # fmt: skip
+        rows = table[list(columns)]
+        out = tmem.simulate_batch(tmem.load_config([*TINY, *extra]), range(3), parameters=rows)
+        for i, row in rows.iterrows():
+            values = [f"{key}={value!r}" for key, value in row.items()]
+            alone = tmem.simulate_batch(tmem.load_config([*TINY, *extra, *values]), [i])
+            for key, value in alone.metrics[0].items():
+                assert out.metrics[i][key] == pytest.approx(value, rel=1e-9, abs=1e-300), key

@@ -35,6 +35,15 @@ def test_each_law_maps_a_normal_to_its_value():
     assert near.min() > 0.0 and near.is_monotonic_increasing
 
 
+def test_a_parameter_table_and_uncertain_keys_are_refused_together():
+    """Either the table or the laws give a realisation's values, not both."""
+    from tmem.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="the config draws track.subgrade.k"):
+        tmem.simulate_batch(tmem.load_config([*TINY, *LAWS]), [0],
+                            parameters=pd.DataFrame({"track.pad.k": [60e6]}))  # fmt: skip
+
+
 def test_draws_depend_on_the_seed_and_the_realisation_only():
     """A realisation's values are the same in any batch, another seed draws others, and
     its profile is the one it has with nothing uncertain."""

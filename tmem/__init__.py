@@ -132,6 +132,12 @@ def simulate_batch(cfg: DictConfig | Scenario, realisations, parameters=None):
 
     scenario = _scenario(cfg)
     realisations = [int(r) for r in realisations]
+    if parameters is not None and scenario.uncertain:
+        from tmem.errors import ConfigError
+
+        keys = ", ".join(u.key for u in scenario.uncertain)
+        both = f"the config draws {keys} (uncertain): give one or the other"
+        raise ConfigError("parameters", list(parameters.columns), both)
     models = None if parameters is None else lane_models(scenario, parameters, len(realisations))
     size = max(min(scenario.solver.batch_size, len(realisations)), 1)
     return BatchRunner(scenario, size).run_all(realisations, models)

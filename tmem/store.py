@@ -320,10 +320,17 @@ def _load_yaml(path: Path):
 
 
 def metric_columns(rows: pd.DataFrame, point: dict) -> list[str]:
-    """The metric columns of a job's rows: neither identifiers nor grid coordinates nor a
-    realisation's own inputs (columns named by a dotted config key, ``track.subgrade.k``;
-    no metric's name has a dot)."""
-    return [c for c in rows.columns if c not in ID_COLUMNS and c not in point and "." not in c]
+    """The metric columns of a job's rows: neither identifiers nor grid coordinates nor
+    the realisations' own inputs (:func:`input_columns`)."""
+    inputs = input_columns(rows, point)
+    return [c for c in rows.columns if c not in (*ID_COLUMNS, *point, *inputs)]
+
+
+def input_columns(rows: pd.DataFrame, point: dict) -> list[str]:
+    """The columns of a job's rows that hold each realisation's own input values (of its
+    uncertain keys): named by a dotted config key (``track.subgrade.k``; no metric's name
+    has a dot) that is no grid coordinate."""
+    return [c for c in rows.columns if "." in c and c not in point]
 
 
 def read_config(run_dir) -> dict:

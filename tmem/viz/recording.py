@@ -44,7 +44,7 @@ import rerun.blueprint as rrb
 from tmem import stats
 from tmem.metrics import HEADLINE
 from tmem.result import CARBODY, LAYERS
-from tmem.store import Store, atomic_write
+from tmem.store import Store, atomic_write, input_columns
 
 APPLICATION = "tmem"
 #: Display scale and unit of each recorded time series (SI values times the scale).
@@ -161,7 +161,7 @@ def write_study_recording(run_dir, rows, summary, point: dict, confidence: float
 def _own_inputs(rows: pd.DataFrame, recorded, point: dict) -> list[str]:
     """Lines naming the recorded realisations' own values of the uncertain keys (the
     rows' columns named by a dotted key that is no grid coordinate), if any."""
-    inputs = [c for c in rows.columns if "." in c and c not in point]
+    inputs = input_columns(rows, point)
     shown = rows[rows["realisation"].isin(recorded)] if inputs else rows.iloc[:0]
     lines = [f"- realisation {int(r['realisation'])}: "
              + ", ".join(f"{k} = {r[k]:.4g}" for k in inputs)

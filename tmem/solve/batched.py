@@ -248,7 +248,7 @@ class BatchedEngine:
         first = lanes[0]
         for name, a in first.items():
             if name not in (*LANE_FIELDS, "lu", "c", "y_full", "Z0", "F0") and not all(
-                np.array_equal(a, other[name]) for other in lanes[1:]
+                np.array_equal(a, other[name]) for other in arrays.values()
             ):
                 raise ValueError(f"the lanes' models differ in {name}, not a per-lane parameter")
         host = {name: first[name] for name in MATRICES if name in first}
@@ -282,27 +282,29 @@ class BatchedEngine:
             # one car keeps all of them and the arithmetic it had before trains. Lanes
             # share the union of their windows, each with zeros outside its own: a lane
             # adds the terms it adds alone, in the same order.
-            windows = [wheel_windows(a["y_full"], WHEELS_PER_CAR) for a in lanes]
-            lo = np.min([s for s, _ in windows], axis=0)
-            hi = np.max([s + w for s, w in windows], axis=0)
+            windows = {key: wheel_windows(a["y_full"], WHEELS_PER_CAR) for key, a in arrays.items()}
+            lo = np.min([s for s, _ in windows.values()], axis=0)
+            hi = np.max([s + w for s, w in windows.values()], axis=0)
             y_width = int(np.max(hi - lo))
             start = np.clip(lo, 0, nw - y_width)
             near = np.arange(y_width)[None, :] + start[:, None]
-            y_track, compliance = [], []
             least = min(nw, WHEELS_PER_CAR) - 1
-            widths = [max(bandwidth(a["compliance"]), least) for a in lanes]
-            j, m = np.indices((nw, nw))
-            for a, (s, w), width in zip(lanes, windows, widths):
-                own = (near >= s[:, None]) & (near < s[:, None] + w)
-                y_track.append(np.where(own, np.take_along_axis(a["y_full"], near[None], 2), 0))
-                compliance.append(np.where(np.abs(j - m) <= width, a["compliance"], 0.0))
-            host.update(y_track=np.stack(y_track), y_start=start, compliance=np.stack(compliance))
+            widths = {key: max(bandwidth(a["compliance"]), least) for key, a in arrays.items()}
+            row, col = np.indices((nw, nw))
+            y_track, compliance = {}, {}
+            for key, a in arrays.items():
+                s, w = windows[key]
+                inside = (near >= s[:, None]) & (near < s[:, None] + w)
+                y_track[key] = np.where(inside, np.take_along_axis(a["y_full"], near[None], 2), 0)
+                compliance[key] = np.where(np.abs(row - col) <= widths[key], a["compliance"], 0.0)
+            host.update(y_track=np.stack([y_track[id(m)] for m in models]), y_start=start,
+                        compliance=np.stack([compliance[id(m)] for m in models]))  # fmt: skip
             v, c = models[0].vehicle, models[0].contact
             statics.update(bodies=tuple(int(i) for i in v.carbody_dofs),
                            pitches=tuple(int(i) for i in v.carbody_pitch_dofs),
                            hertz_G=float(getattr(c, "G", 0.0)),
                            linear_kc=float(getattr(c, "kc", 0.0)), y_width=y_width,
-                           bandwidth=max(widths))  # fmt: skip
+                           bandwidth=max(widths.values()))  # fmt: skip
         if not self.per_lane:
             host = {name: a[0] if name in LANE_FIELDS else a for name, a in host.items()}
         Z0, F0 = (np.stack([a[name] for a in lanes]) for name in ("Z0", "F0"))

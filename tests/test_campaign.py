@@ -3,8 +3,11 @@ by point, one tidy table back."""
 
 import pandas as pd
 import pytest
+from hydra.errors import ConfigCompositionException
+from omegaconf import OmegaConf
 from shapes import TINY
 
+import tmem
 import tmem.campaign
 from tmem import studies
 from tmem.errors import TmemError
@@ -105,3 +108,30 @@ def test_a_campaign_as_a_multirun_of_chunks_gives_the_same_table(campaign, tmp_p
     pd.testing.assert_frame_equal(got, want.reset_index(drop=True), check_dtype=False)
     assert sorted(p.name for p in (tmp_path / "runs" / ".chunks").iterdir() if p.is_dir()) == [
         "0", "1"]  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        [],
+        ["+study=sobol", "n_realisations=8", "sensitivity.sample=3"],
+        ["irregularity=german_low", "irregularity.percentile=10", "speed_kmh=250"],
+        ["record=[]", "+uncertain.track.subgrade.k.uniform=[2e7,1e8]", "track.pad.k=4e7"],
+        ["vehicle=moving_load", "simulation.travel=10", "seed=5"],
+        ["+study=rare_event", "rare_event.p0=0.2", "rare_event.threshold=0.5"],
+    ],
+)
+def test_a_config_set_by_values_equals_hydras_composition(overrides):
+    """``load_config`` composes the groups once and sets plain values on a copy (a
+    campaign's points differ in values): the same config as Hydra's composition of
+    every override, struct flag included; the copy is the caller's own; a value
+    Hydra refuses is refused in Hydra's words."""
+    from tmem import _compose
+
+    ours, hydras = tmem.load_config(overrides), _compose(overrides, False)
+    assert OmegaConf.to_yaml(ours) == OmegaConf.to_yaml(hydras)
+    assert OmegaConf.is_struct(ours) and OmegaConf.is_struct(hydras)
+    ours.seed = 99
+    assert tmem.load_config(overrides).seed == hydras.seed
+    with pytest.raises(ConfigCompositionException, match="Could not override 'speed'"):
+        tmem.load_config([*overrides, "speed=300"])

@@ -9,6 +9,8 @@ Public API::
 
 from __future__ import annotations
 
+import copy
+import functools
 from pathlib import Path
 
 from omegaconf import DictConfig
@@ -35,28 +37,68 @@ CONFIG_DIR = _config_dir()
 
 def load_config(overrides: list[str] | None = None, hydra: bool = False) -> DictConfig:
     """Compose the package's Hydra config with command-line style ``overrides``
-    (``hydra``: keep Hydra's own node, ``cfg.hydra``)."""
-    from hydra import compose, initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
+    (``hydra``: keep Hydra's own node, ``cfg.hydra``).
+
+    Hydra composes the config groups and then sets the plain values (``key=value`` of a
+    key that is not a group) on the result, in order; so a config that differs from one
+    composed before only in such values (a campaign's points, a design's samples) is a
+    copy of that one with its values set by Hydra's own code, not composed again
+    (0.2 s each)."""
+    from hydra._internal.config_loader_impl import ConfigLoaderImpl
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import ConfigCompositionException
 
     from tmem.config import register
 
     register()
-    check_study_keys(list(overrides or []))
+    overrides = list(overrides or [])
+    check_study_keys(overrides)
+    if hydra:  # Hydra's node holds the run's own (the working directory, the overrides)
+        return _compose(overrides, hydra)
+    parsed = OverridesParser.create().parse_overrides(overrides)
+    plain = [o for o in parsed if _plain_value(o)]
+    cfg = copy.deepcopy(_composed(tuple(o.input_line for o in parsed if not _plain_value(o))))
+    try:
+        ConfigLoaderImpl._apply_overrides_to_config(plain, cfg)
+    except ConfigCompositionException:  # the error composing would give, in its words
+        return _compose(overrides, hydra)
+    return cfg
+
+
+def _plain_value(override) -> bool:
+    """Whether an override sets a value of a key that exists (``key=value``, not a config
+    group, a sweep, an addition or a deletion)."""
+    key = override.key_or_group
+    group = key.startswith("hydra") or (CONFIG_DIR / key.replace(".", "/")).is_dir()
+    special = override.is_add() or override.is_force_add() or override.is_delete()
+    return not (group or special or override.is_sweep_override() or override.package is not None)
+
+
+@functools.lru_cache(maxsize=8)
+def _composed(overrides: tuple[str, ...]) -> DictConfig:
+    """The config Hydra composes, kept for the next call with these ``overrides`` (its
+    callers copy it)."""
+    return _compose(list(overrides), False)
+
+
+def _compose(overrides: list[str], hydra: bool) -> DictConfig:
+    """The config Hydra composes with ``overrides``."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
     # Inside a Hydra app's job (a campaign's chunk, a user's own app) Hydra is initialised
     # for that app: compose tmem's config in a context of its own, then give it back.
     running = GlobalHydra.instance().hydra if GlobalHydra.instance().is_initialized() else None
     GlobalHydra.instance().clear()
     try:
         with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
-            return compose(
-                config_name="config", overrides=list(overrides or []), return_hydra_config=hydra
-            )
+            return compose(config_name="config", overrides=overrides, return_hydra_config=hydra)
     finally:
         if running is not None:
             GlobalHydra.instance().initialize(running)
 
 
+@functools.cache
 def study_sections() -> dict[str, str]:
     """The config sections a study option sets (``conf/study/NAME.yaml``) that are null
     without it, each with the option's name: ``{"rare_event": "rare_event", ...}``."""

@@ -154,8 +154,9 @@ class Scenario:
                               "the vehicle is moving loads, with no such keys")  # fmt: skip
         softest = {u.key: float(u.distribution.ppf(SOFTEST_QUANTILE))
                    for u in uncertain if u.key.startswith("track.")}  # fmt: skip
-        check_critical_speed(model.track.params, plan.speed, softest, "uncertain.",
-                             f"its {SOFTEST_QUANTILE:g} quantile")  # fmt: skip
+        if softest:  # (the nominal track's the build checked)
+            check_critical_speed(model.track.params, plan.speed, softest, "uncertain.",
+                                 f"its {SOFTEST_QUANTILE:g} quantile")  # fmt: skip
         scenario = cls(
             model=model,
             plan=plan,

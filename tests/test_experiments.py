@@ -58,7 +58,9 @@ def test_validation_wang_command_runs(tmp_path):
 
 def test_sensitivity_command_runs_resumes_and_reports(tmp_path):
     """``python -m tmem.sensitivity`` with tiny settings: two parameters (the others set to
-    null), N = 2, so 8 samples; the analysis; a rerun that has nothing left to compute."""
+    null), N = 2, so 8 samples, run in this process; the analysis; a rerun as a
+    multirun on Hydra's basic launcher (a job per sample) finds every sample done and
+    gives the same analysis."""
     drop = ",".join(f"track.{k}:null" for k in ("pad.c", "mortar.k", "mortar.c", "subgrade.c"))
     command = [sys.executable, "-m", "tmem.sensitivity", f"sensitivity.parameters={{{drop}}}",
                "sensitivity.n_base=2", "n_realisations=2", *TINY,
@@ -76,8 +78,12 @@ def test_sensitivity_command_runs_resumes_and_reports(tmp_path):
     assert job["track"]["pad"]["k"] == samples.loc[5, "track.pad.k"]
     assert job["track"]["subgrade"]["k"] == samples.loc[5, "track.subgrade.k"]
     assert job["track"]["pad"]["c"] == 50e3 and not (tmp_path / "5" / "report.md").exists()
-    again = subprocess.run(command, capture_output=True, text=True, timeout=600, cwd=ROOT)
-    assert again.returncode == 0 and again.stderr.count("2/2 [") >= 8
+    batches = sorted(tmp_path.glob("*/batches/*.parquet"))
+    stamps = [p.stat().st_mtime_ns for p in batches]
+    again = subprocess.run([*command, "hydra/launcher=basic"], capture_output=True, text=True,
+                           timeout=600, cwd=ROOT)  # fmt: skip
+    assert again.returncode == 0 and again.stderr.count("2/2 [") >= 8, again.stderr
+    assert [p.stat().st_mtime_ns for p in batches] == stamps and len(batches) == 8
     assert pd.read_csv(tmp_path / "sensitivity.csv").equals(idx)
     compare = [sys.executable, str(ROOT / "experiments/sensitivity/compare.py"), "--runs",
                str(tmp_path), "--out", str(tmp_path / "out")]  # fmt: skip

@@ -73,6 +73,7 @@ ALLOWED = {
         "tmem.errors",
         "tmem.irregularity",
         "tmem.metrics",
+        "tmem.parameters",
         "tmem.report",
         "tmem.scenario",
         "tmem.shards",
@@ -83,6 +84,7 @@ ALLOWED = {
         "tmem.subset",
         "tmem.mixture",
         "tmem.design_points",
+        "tmem.uncertain",
         "tmem.viz",
     },
     # The Hydra callback that ends a multirun: the registry gathers the jobs.

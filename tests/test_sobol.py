@@ -4,12 +4,21 @@ import numpy as np
 import pandas as pd
 import pytest
 from omegaconf import OmegaConf
+from shapes import TINY
 
 import tmem
 from tmem import studies
 from tmem.errors import ConfigError, TmemError
 from tmem.scenario import Scenario
-from tmem.studies.sobol import SAMPLE_KEY, Design, apply, design, indices, outputs
+from tmem.studies.sobol import (
+    SAMPLE_KEY,
+    Design,
+    apply,
+    design,
+    indices,
+    outputs,
+    replicates,
+)
 
 SOBOL = ["+study=sobol"]
 
@@ -34,6 +43,40 @@ def test_indices_match_closed_form_of_an_interacting_function():
             assert abs(got.loc[key, s] - exact) < 0.01, (key, s)
             assert got.loc[key, f"{s}_low"] - 1e-12 <= exact <= got.loc[key, f"{s}_high"] + 1e-12
     assert (got["noise_share"] == 0).all()
+
+
+def test_the_irregularity_as_a_factor_picks_each_samples_profiles():
+    """With ``sensitivity.irregularity: true`` a sample's coordinate of the irregularity
+    sets its realisations: the design's points A and B get other profiles, a point that
+    takes A's irregularity A's. On Y = x + sigma e(profile), x uniform on [0, 1] (Var
+    1/12) and e a standard normal fixed by the profile (a realisation's index), with
+    sigma^2 = 1/12, the pooled replicates give S1 = ST = 1/2 for both factors (2,048
+    base rows of independent noise: standard error about 0.02; seen 0.47-0.51)."""
+    r = 4
+    over = ["sensitivity.parameters={track.pad.c:null,track.mortar.k:null,track.mortar.c:null,"
+            "track.subgrade.k:null,track.subgrade.c:null}", "sensitivity.irregularity=true",
+            "sensitivity.n_base=512", f"n_realisations={r}"]  # fmt: skip
+    d = design(tmem.load_config([*SOBOL, *over]))
+    assert d.factors == ("track.pad.k", "irregularity") and d.n_samples == 512 * 4
+    first = [apply(tmem.load_config([*SOBOL, *over, f"{SAMPLE_KEY}={j}"])).first_realisation
+             for j in range(8)]  # fmt: skip
+    # base sample 0: A, A with B's k1, A with B's profiles, B; then base sample 1.
+    assert first[0] == first[1] and len({first[0], first[2], first[4]}) == 3
+    assert first[2] == first[3] and all(f % r == 0 for f in first)
+    x = d.samples()
+    starts = (x[:, 1] * 2**30).astype(np.int64) * r
+    rows = {}
+    for j in range(d.n_samples):
+        i = starts[j] + np.arange(r)
+        e = np.array([np.random.default_rng([7, k]).standard_normal() for k in i])
+        y = (x[j, 0] - 20e6) / 80e6 + np.sqrt(1 / 12) * e
+        rows[j] = pd.DataFrame({"realisation": i, "rail_displacement_max": y})
+    d = Design(d.keys, d.bounds, d.n_base, d.seed, ("rail_displacement_max",), True)
+    idx = indices(replicates(rows, d), d, 0.95, 200).set_index("parameter")
+    for key in d.factors:
+        for s in ("S1", "ST"):
+            assert abs(idx.loc[key, s] - 0.5) < 0.06, (key, s, idx.loc[key, s])
+            assert idx.loc[key, f"{s}_low"] <= 0.5 <= idx.loc[key, f"{s}_high"], (key, s)
 
 
 def test_analysis_needs_every_sample():
@@ -133,3 +176,30 @@ def test_the_speed_can_be_a_parameter_and_any_metric_an_output():
     ]
     assert per_sample["subgrade_stress_max"].tolist() == [3.0, 2.0]  # sorted by sample
     assert per_sample["unloading_rate/se"].iloc[0] == pytest.approx(1 / 1.959964)
+
+
+def test_samples_share_engine_batches_with_the_numbers_each_has_alone(tmp_path):
+    """Three samples of 4 realisations as a campaign's points, in engine batches of two
+    4-lane blocks (samples 0 and 1 together, 2 alone): each block holds its sample's
+    model once. Sample 0's rows are the same bits as the sample run alone; sample 1's
+    equal its parameters' plain study (the shared engine) to 1e-9 relative on every
+    metric (the matrices are summed from the supports' parts: seen 1e-11)."""
+    from tmem.studies.campaign import Campaign, run
+
+    common = (*SOBOL, *TINY, "n_realisations=4", "solver.batch_size=8", "sensitivity.n_base=2")
+    points = {str(j): (f"{SAMPLE_KEY}={j}",) for j in range(3)}
+    together = run(Campaign(points, common, reports=False), tmp_path / "a", progress=False)
+    assert together.table["n"].tolist() == [4, 4, 4]
+    alone = run(Campaign({"0": points["0"]}, common, reports=False), tmp_path / "b",
+                progress=False)  # fmt: skip
+    rows = together.results["0"].summary.rows()
+    assert rows.equals(alone.results["0"].summary.rows())
+    d = design(tmem.load_config([*common, f"{SAMPLE_KEY}=1"]))
+    values = [f"{k}={float(v)!r}" for k, v in zip(d.keys, d.samples()[1])]
+    single = tmem.simulate_batch(tmem.load_config([*TINY, *values]), range(4))
+    ours = together.results["1"].summary.rows()
+    for i, metrics in enumerate(single.metrics):
+        for key, value in metrics.items():
+            assert ours[key].iloc[i] == pytest.approx(value, rel=1e-9, abs=1e-300), (i, key)
+    # The samples' parameters differ: sharing a batch did not give them one model.
+    assert rows["rail_displacement_max"].iloc[0] != ours["rail_displacement_max"].iloc[0]

@@ -17,12 +17,9 @@ from pathlib import Path
 
 import hydra
 from hydra.core.config_store import ConfigStore
-from hydra.errors import HydraException
 from omegaconf import OmegaConf
-from omegaconf.errors import OmegaConfBaseException
 
-from tmem.errors import TmemError
-from tmem.experiment import one_line, show_warning
+from tmem.experiment import USER_ERRORS, refuse, show_warning
 from tmem.studies.campaign import Campaign, check, run, stored, write_table
 
 #: A multirun's jobs and their spec (the campaign, where it runs, its overrides).
@@ -100,12 +97,8 @@ def main(argv: list[str]) -> int:
             table = multirun(campaign, runs, args.chunks, overrides).table
         else:
             table = run(campaign, runs, overrides).table
-    except TmemError as err:
-        print(f"tmem: error: {err}", file=sys.stderr)
-        return 2
-    except (HydraException, OmegaConfBaseException) as err:
-        print(f"tmem: error: {one_line(err)}", file=sys.stderr)
-        return 2
+    except USER_ERRORS as err:
+        return refuse(err)
     shown = [c for c in table.columns if not c.endswith(("/std", "/q05", "/q95"))][:12]
     print(table[shown].to_string(index=False))
     print(f"\n{len(table)} points; the table in {runs / 'campaign.csv'}")

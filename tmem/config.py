@@ -268,12 +268,13 @@ class StatisticsConfig:
 class SensitivityConfig:
     """A Sobol sensitivity study (:mod:`tmem.studies.sobol`): ``parameters`` maps config keys to
     ``[low, high]`` (null: not varied); ``outputs`` are the metrics analysed; ``sample``
-    is the design row a job runs."""
+    is the design row a job runs; ``irregularity``: the profiles are a factor too."""
 
     parameters: dict[str, list[float] | None] = MISSING
     outputs: list[str] = MISSING
     n_base: int = MISSING
     sample: int = MISSING
+    irregularity: bool = False
 
 
 @dataclass

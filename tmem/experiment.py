@@ -82,6 +82,22 @@ def one_line(err: Exception) -> str:
     return re.sub(r"\s*full_key:.*", "", text)
 
 
+#: The errors of a user's mistake: said in one line, exit status 2 (:func:`refuse`).
+USER_ERRORS = (TmemError, HydraException, OmegaConfBaseException)
+
+
+def refuse(err: Exception) -> int:
+    """Say a user's mistake (one of USER_ERRORS) in one line on stderr, an unknown key
+    with the keys valid at its level; returns the exit status, 2."""
+    if isinstance(err, TmemError):
+        text = str(err)
+    else:
+        text = one_line(err)
+        text += valid_keys(text)
+    print(f"tmem: error: {text}", file=sys.stderr)
+    return 2
+
+
 def valid_keys(text: str) -> str:
     """For an unknown key in ``text`` (Hydra's message), the keys valid at its level."""
     m = re.search(r"Could not override '([\w.]+)'", text)
@@ -133,13 +149,8 @@ def check_overrides(argv: list[str]) -> None:
     overrides = first_point(argv)
     try:
         cfg = tmem.load_config(overrides)
-    except (HydraException, OmegaConfBaseException) as err:
-        text = one_line(err)
-        print(f"tmem: error: {text}{valid_keys(text)}", file=sys.stderr)
-        sys.exit(2)
-    except TmemError as err:  # a study's key without its study
-        print(f"tmem: error: {err}", file=sys.stderr)
-        sys.exit(2)
+    except USER_ERRORS as err:  # (a TmemError: a study's key without its study)
+        sys.exit(refuse(err))
     if any(a in INFO_FLAGS for a in argv):
         return
     try:
@@ -151,8 +162,7 @@ def check_overrides(argv: list[str]) -> None:
         kind.check(scenario, run_dir, grid_point(overrides, cfg))
         CHECKED[OmegaConf.to_yaml(cfg)] = scenario
     except TmemError as err:
-        print(f"tmem: error: {err}", file=sys.stderr)
-        sys.exit(2)
+        sys.exit(refuse(err))
     if Path(run_dir).exists():
         EXISTED.add(str(Path(run_dir).absolute()))
 

@@ -49,6 +49,7 @@ LATER_KEYS = {
         "contact_force_max",
         "wheel_load_reduction_rate",
     ],  # fmt: skip
+    "sensitivity.irregularity": False,
     "rare_event": None,
     "irregularity.amplitudes": "fixed",
     "track.mortar.width": 1.275,

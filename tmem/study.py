@@ -92,6 +92,7 @@ def batched_engine(scenario: Scenario, n: int, record, profile, models=None):
         frames=scenario.frames,
         profile_grid=None if profile is None else profile.grid,
         per_lane=models is not None,
+        per_block=models is not None and shared_by_blocks(models, s.lanes),
     )
     # The engine serves any realisations to record, as many as it was built with.
     key = (scenario.plan, tuple({**settings, "record": len(settings["record"])}.items()))
@@ -110,6 +111,12 @@ def batched_engine(scenario: Scenario, n: int, record, profile, models=None):
     model = scenario.model if models is None else models
     _LAST_ENGINE[key] = BatchedEngine(model, scenario.plan, **settings)
     return _LAST_ENGINE[key]
+
+
+def shared_by_blocks(models, lanes: int) -> bool:
+    """Whether each block of ``lanes`` consecutive realisations shares one model (the
+    same object): the engine then holds a block's matrices once, not once per lane."""
+    return all(m is models[i - i % lanes] for i, m in enumerate(models))
 
 
 def close_engine() -> None:
@@ -326,6 +333,23 @@ def summary_table(rows: pd.DataFrame, point: dict, statistics: Statistics) -> pd
     return pd.DataFrame(table)
 
 
+def start_study(scenario: Scenario, run_dir, point: dict | None = None):
+    """``(runner, store, plan, done)`` of a study about to run (or resume) at grid
+    ``point`` in ``run_dir``: everything checked (:func:`prepare`), then its store made
+    (config written, a killed run's temporaries gone, the records' scene), its
+    :class:`BatchPlan` and the indices of its finished batches."""
+    point = dict(point or {})
+    runner = prepare(scenario, run_dir, point)
+    store = Store.create(run_dir, scenario.config, point)
+    plan = BatchPlan(
+        scenario.n_realisations, scenario.solver.batch_size, scenario.first_realisation
+    )
+    done = store.finished(plan, runner.columns(point), runner.record)
+    if runner.record:
+        store.write_scene(*scene(scenario))
+    return runner, store, plan, done
+
+
 def run_study(
     scenario: Scenario,
     run_dir,
@@ -336,17 +360,8 @@ def run_study(
     """Run (or resume) the study of ``scenario`` at grid ``point`` in ``run_dir``; returns
     the summary table. Everything is checked before anything is written to ``run_dir``,
     and a run that fails before its first batch is stored leaves ``run_dir`` as it was.
-    ``report``: write the report and the recording too (a Sobol sample does not: its
-    study reports the design as a whole)."""
-    point = dict(point or {})
-    runner = prepare(scenario, run_dir, point)
-    store = Store.create(run_dir, scenario.config, point)
-    plan = BatchPlan(
-        scenario.n_realisations, scenario.solver.batch_size, scenario.first_realisation
-    )
-    done = store.finished(plan, runner.columns(point), runner.record)
-    if runner.record:
-        store.write_scene(*scene(scenario))
+    ``report``: write the report and the recording too."""
+    runner, store, plan, done = start_study(scenario, run_dir, point)
     bar = tqdm(
         total=plan.n,
         initial=plan.count(done),
@@ -360,23 +375,120 @@ def run_study(
                 if k in done:
                     continue
                 realisations = plan.batch(k)
-                out = runner.run(realisations)
-                for r, result in out.records.items():
-                    store.write_record(r, result, runner.irregularity(r))
-                rows = pd.DataFrame(out.metrics)
-                inputs = runner.parameters(realisations)
-                if inputs is not None:
-                    rows = pd.concat([inputs, rows], axis=1)
-                rows.insert(0, "seed", runner.seed)
-                rows.insert(0, "realisation", realisations)
-                for i, (key, value) in enumerate(point.items()):
-                    rows.insert(i, key, value)
-                store.write_batch(k, rows)
+                store_batch(store, runner, k, realisations, runner.run(realisations))
                 bar.update(len(realisations))
     except TmemError:
         store.discard()
         raise
     return write_outputs(run_dir, scenario.outputs, report)
+
+
+def run_shared(items, progress: bool = True) -> list[pd.DataFrame]:
+    """Run (or resume) the studies ``items`` (``[(scenario, run_dir)]``, each stored as
+    :func:`run_study` stores it, without a report) in shared engine batches: those of
+    one engine shape (plan and solver settings) pack their batches, each padded to
+    whole blocks with copies of its last realisation, into engine batches of
+    ``solver.batch_size`` lanes, a block holding its study's model once
+    (``BatchedEngine(per_block=True)``). A study's numbers are the same whichever
+    studies share its batches, or none (a study alone runs the same way). Studies that
+    record realisations fill batches of their own (the engine records by realisation
+    index). Returns each study's summary table."""
+    from tmem.solve.batched import BatchOutput
+
+    started = [(scenario, *start_study(scenario, run_dir)) for scenario, run_dir in items]
+    units = [(s, runner, store, k, plan.batch(k)) for s, runner, store, plan, done in started
+             for k in range(plan.n_batches) if k not in done]  # fmt: skip
+    # An engine batch of solver.batch_size lanes, or fewer where a shape has fewer.
+    capacity = {}
+    for s, *_, realisations in units:
+        need = capacity.get(_shape(s), 0) + _blocks(s, len(realisations))
+        capacity[_shape(s)] = min(need, _capacity(s))
+    bar = tqdm(total=sum(plan.n for *_, plan, _ in started),
+               initial=sum(plan.count(done) for *_, plan, done in started),
+               unit="realisation", disable=not progress, desc="tmem")  # fmt: skip
+    try:
+        with bar:
+            for batch in _shared_batches(units):
+                labels, profiles, models, parts = [], [], [], []
+                for s, runner, _, _, realisations in batch:
+                    own = s.profiles(runner.seed, realisations)
+                    n, pad = len(realisations), -len(realisations) % s.solver.lanes
+                    table = runner.parameters(realisations)
+                    lane = [s.model] * n if table is None else lane_models(s, table, n)
+                    labels += [*realisations, *[realisations[-1]] * pad]
+                    profiles += [*own, *[own[-1]] * pad]
+                    models += [*lane, *[lane[-1]] * pad]
+                    parts.append(n + pad)
+                s, runner = batch[0][:2]
+                engine = BatchRunner(s, batch_size=capacity[_shape(s)], seed=runner.seed)
+                out = engine.run_profiles(labels, profiles, models)
+                start = 0
+                for (_, runner, store, k, realisations), size in zip(batch, parts):
+                    n = len(realisations)
+                    records = {r: out.records[r] for r in realisations if r in out.records}
+                    own = BatchOutput(out.metrics[start : start + n], records)
+                    store_batch(store, runner, k, realisations, own)
+                    start += size
+                    bar.update(n)
+    except TmemError:
+        for _, _, store, _, _ in started:
+            store.discard()
+        raise
+    return [write_outputs(run_dir, s.outputs, report=False) for s, run_dir in items]
+
+
+def _blocks(scenario: Scenario, n: int) -> int:
+    """Lanes of ``n`` realisations in whole blocks."""
+    return -(-n // scenario.solver.lanes) * scenario.solver.lanes
+
+
+def _capacity(scenario: Scenario) -> int:
+    """Lanes of a full engine batch: ``solver.batch_size`` in whole blocks."""
+    return _blocks(scenario, scenario.solver.batch_size)
+
+
+def _shape(scenario: Scenario):
+    """What studies sharing an engine batch have in common: plan and engine settings."""
+    return scenario.plan, scenario.solver, scenario.frames
+
+
+def _shared_batches(units):
+    """The engine batches of :func:`run_shared`'s ``units`` (``(scenario, runner,
+    store, k, realisations)``): consecutive units of one engine shape, in order, as
+    many as fill ``solver.batch_size`` lanes in whole blocks; a unit that records
+    realisations only beside units of its own study."""
+    batch, used = [], 0
+    for unit in units:
+        s, runner, store = unit[:3]
+        size = _blocks(s, len(unit[-1]))
+        if batch:
+            first, first_runner, first_store = batch[0][:3]
+            same = _shape(first) == _shape(s)
+            alone = (runner.record or first_runner.record) and store is not first_store
+            if not same or alone or used + size > _capacity(first):
+                yield batch
+                batch, used = [], 0
+        batch.append(unit)
+        used += size
+    if batch:
+        yield batch
+
+
+def store_batch(store: Store, runner: BatchRunner, k: int, realisations, out) -> None:
+    """Store batch ``k`` of a study: the records and rows of ``out`` (a
+    :class:`BatchOutput` of ``realisations``, integrated by ``runner``), each row with
+    the store's grid point, its identifiers and its uncertain inputs."""
+    for r, result in out.records.items():
+        store.write_record(r, result, runner.irregularity(r))
+    rows = pd.DataFrame(out.metrics)
+    inputs = runner.parameters(realisations)
+    if inputs is not None:
+        rows = pd.concat([inputs, rows], axis=1)
+    rows.insert(0, "seed", runner.seed)
+    rows.insert(0, "realisation", realisations)
+    for i, (key, value) in enumerate(store.point.items()):
+        rows.insert(i, key, value)
+    store.write_batch(k, rows)
 
 
 def write_outputs(run_dir, outputs: Outputs | None = None, report: bool = True) -> pd.DataFrame:

@@ -1,6 +1,6 @@
 # @package _global_
 # Sobol sensitivity of the six track parameters over the thesis chapter 7 ranges (uniform),
-# one job per sample of the design: python -m tmem.sensitivity (README, "Rank the track parameters").
+# the design's samples run by python -m tmem.sensitivity (README, "Rank the track parameters").
 sensitivity:
   parameters:             # config key: [low, high] (SI)
     track.pad.k: [20e6, 100e6]         # k1, N/m per pad
@@ -15,9 +15,12 @@ sensitivity:
     - wheel_load_reduction_rate
   n_base: 64              # N, a power of two: N (D + 2) = 512 samples
   sample: 0               # the design row of a job (the command sweeps 0 .. N (D + 2) - 1)
+  irregularity: false     # true: the profiles are a factor too, each realisation of a
+                          # sample a replicate of the design (its own profile); false:
+                          # common profiles, the indices those of a sample's mean
 n_realisations: 16        # R: realisations per sample, the same profiles at every sample
 solver:
-  batch_size: 16          # one batch per sample: two blocks of 8 lanes, one per core
-  lanes: 8
+  batch_size: 64          # lanes of an engine batch: 4 samples at one speed share one,
+  lanes: 16               # each in a block of its own, which holds its model once
 record: []                # no time series per sample
 frames: 0

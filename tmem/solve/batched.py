@@ -71,15 +71,17 @@ MATRICES = ("lu_diagonals", "m_diagonals", "c_diagonals", "g_track", "z0_track",
             "y_track", "y_start", "compliance", "y_veh", "a_veh_inv", "m_veh", "c_veh",
             "k_veh", "g_veh", "z0_veh", "delta0", "wheel", "r_wheel", "f0", "pad_dofs",
             "pad_disp", "pad_vel", "pad_valid", "support_dofs", "support_disp", "support_vel",
-            "support_group", *DAMPING_PARTS, "c_lane")  # fmt: skip
+            "support_group", *DAMPING_PARTS, "c_lane", "block_model")  # fmt: skip
 #: ... and of those, the integer ones (indices), those kept in float64 (the static wheel
 #: forces, where the contact Newton starts) and the band matrices, a vector per row.
 INDICES = ("layer", "rail", "wheel", "y_start", "pad_dofs", "pad_valid", "support_dofs",
-           "support_group")  # fmt: skip
+           "support_group", "block_model")  # fmt: skip
 WIDE = ("f0",)
 #: The fields a lane holds of its own in an engine whose lanes carry their own parameters
 #: (``BatchedEngine(per_lane=True)``): a vector of lanes per entry behind a block axis,
-#: but for those read per realisation (the contact Newton's), a row per lane.
+#: but for those read per realisation (the contact Newton's), a row per lane. Where the
+#: lanes of a block share their model (``per_block=True``), an entry per distinct model,
+#: which the blocks of that model read (``block_model``: each block's).
 LANE_FIELDS = ("lu_diagonals", "c_lane", "g_track", "z0_track", "y_track", "y_veh",
                "a_veh_inv", "m_veh", "c_veh", "k_veh", "g_veh", "z0_veh", "delta0", "pad_disp",
                "pad_vel", "support_disp", "support_vel", "compliance", "f0")  # fmt: skip
@@ -179,7 +181,10 @@ class BatchedEngine:
     of ``ROW_PERIOD`` (the same bits either way). ``per_lane``: ``model`` is a list of
     models, one per realisation of the first run, alike but in their per-lane parameters
     (track supports, vehicle masses and suspension); each lane integrates its own
-    (:meth:`load` the next run's), with the arithmetic it has alone.
+    (:meth:`load` the next run's), with the arithmetic it has alone. ``per_block`` (with
+    ``per_lane``): the lanes of each block share one model (the same object), whose
+    matrices the block holds once, not once per lane: the same numbers as ``per_lane``
+    alone, a block streaming one model's factors a step, not one per lane.
     """
 
     def __init__(
@@ -199,10 +204,14 @@ class BatchedEngine:
         profile_grid: tuple[float, float, int] | None = None,
         diagonals: str = "per_dof_type",
         per_lane: bool = False,
+        per_block: bool = False,
     ):
         init_taichi(arch, precision, engine=self)
         self.period = ROW_PERIOD[diagonals]
         self.per_lane = per_lane
+        self.per_block = per_lane and per_block
+        # The lanes' own values as vectors of lanes (not one per block, nor shared).
+        self.lane_vectors = per_lane and not per_block
         models = list(model) if per_lane else [model]
         self.model, self.plan = models[0], plan
         self.lanes = lanes
@@ -227,7 +236,12 @@ class BatchedEngine:
         if not 0 < len(models) <= self.batch_size:
             raise ValueError(f"1..{self.batch_size} models, one per realisation")
         rows = max(self.n_blocks, 2) * self.lanes
-        return models + [models[-1]] * (rows - len(models))
+        models = models + [models[-1]] * (rows - len(models))
+        L = self.lanes
+        for b in range(0, rows, L) if self.per_block else ():
+            if any(m is not models[b] for m in models[b : b + L]):
+                raise ValueError(f"per_block: the lanes of block {b // L} carry other models")
+        return models
 
     # -- precomputation (numpy, float64; the LU by a Taichi kernel) -----------------------
     def _precompute(self, models: list[Model]) -> dict:
@@ -245,6 +259,16 @@ class BatchedEngine:
         arrays = {key: self._model_arrays(m, mat, self.per_lane)
                   for (key, m), mat in zip(own.items(), matrices)}  # fmt: skip
         lanes = [arrays[id(m)] for m in models]
+        # The models whose fields of LANE_FIELDS the kernels read: one per lane, or each
+        # distinct model of the blocks once (so that the blocks of one model, which run
+        # side by side, read one copy), then the last again to the number of blocks.
+        owners = models
+        if self.per_block:
+            blocks = models[:: self.lanes]
+            owners = list({id(m): m for m in blocks}.values())
+            index = {id(m): k for k, m in enumerate(owners)}
+            block_model = np.array([index[id(m)] for m in blocks])
+            owners += [owners[-1]] * (len(blocks) - len(owners))
         first = lanes[0]
         for name, a in first.items():
             if name not in (*LANE_FIELDS, "lu", "c", "y_full", "Z0", "F0") and not all(
@@ -252,22 +276,30 @@ class BatchedEngine:
             ):
                 raise ValueError(f"the lanes' models differ in {name}, not a per-lane parameter")
         host = {name: first[name] for name in MATRICES if name in first}
+        if self.per_block:
+            host["block_model"] = block_model
         P = self.period
         m_offsets, host["m_diagonals"] = diagonals(first["m"], P)
         # The union of the lanes' diagonals; each distinct lane's values once.
         lu_offsets = band_offsets(np.any([band_used(a["lu"]) for a in arrays.values()], 0), P)
         values = {key: diagonal_values(a["lu"], lu_offsets) for key, a in arrays.items()}
-        host["lu_diagonals"] = np.stack([values[id(m)] for m in models])
-        if self.per_lane:  # C_q from its parts, scaled by each lane's dampers
+        host["lu_diagonals"] = np.stack([values[id(m)] for m in owners])
+        if self.per_block:  # each model's C_q, read as the LU is
+            c_used = np.any([band_used(a["c"]) for a in arrays.values()], 0)
+            c_offsets = band_offsets(c_used, P)
+            c_values = {key: diagonal_values(a["c"], c_offsets) for key, a in arrays.items()}
+            host["c_diagonals"] = np.stack([c_values[id(m)] for m in owners])
+        elif self.per_lane:  # C_q from its parts, scaled by each lane's dampers
             c_offsets, damping = self._damping
             host.update(damping)
-            dampers = [support_values(m.track.params)[list(DAMPERS)] for m in models]
+            dampers = [support_values(m.track.params)[list(DAMPERS)] for m in owners]
             host["c_lane"] = np.stack(dampers)
         else:
             c_offsets, host["c_diagonals"] = diagonals(first["c"], P)
         for name in LANE_FIELDS:
             if name in first:
-                host[name] = np.stack([a[name] for a in lanes])
+                rows = models if name in PER_REALISATION else owners
+                host[name] = np.stack([arrays[id(m)][name] for m in rows])
         nw = models[0].n_wheels
         # The forward pass updates a group of rows before it reads them: the groups that
         # the products reach beyond the row's own (see track_solve).
@@ -297,7 +329,7 @@ class BatchedEngine:
                 inside = (near >= s[:, None]) & (near < s[:, None] + w)
                 y_track[key] = np.where(inside, np.take_along_axis(a["y_full"], near[None], 2), 0)
                 compliance[key] = np.where(np.abs(row - col) <= widths[key], a["compliance"], 0.0)
-            host.update(y_track=np.stack([y_track[id(m)] for m in models]), y_start=start,
+            host.update(y_track=np.stack([y_track[id(m)] for m in owners]), y_start=start,
                         compliance=np.stack([compliance[id(m)] for m in models]))  # fmt: skip
             v, c = models[0].vehicle, models[0].contact
             statics.update(bodies=tuple(int(i) for i in v.carbody_dofs),
@@ -355,6 +387,9 @@ class BatchedEngine:
         lu = banded_lu(np.concatenate([A for A, _, _ in bands]))
         lu = lu.reshape(len(models), phases, *parts.M.shape)
         out = [{"lu": f, "m": parts.M, "dK": dK} for f, (_, _, dK) in zip(lu, bands)]
+        if self.per_block:  # a block reads its model's C_q as a shared batch reads its own
+            for lane, (_, C, _) in zip(out, bands):
+                lane["c"] = C
         if models[0].n_wheels:
             y = solve_columns(lu.reshape(-1, *parts.M.shape), models[0].rail_dofs)
             for lane, y_full in zip(out, y.reshape(len(models), phases, *y.shape[1:])):
@@ -494,7 +529,7 @@ class BatchedEngine:
         out = {}
         for name in (name for name in MATRICES if name in matrices):
             a = np.asarray(matrices[name]).astype(kind.get(name, npr))
-            if self.per_lane and name in LANE_FIELDS and name not in PER_REALISATION:
+            if self.lane_vectors and name in LANE_FIELDS and name not in PER_REALISATION:
                 # [block * lanes + lane, ...] -> [block, ..., lane]: a vector of lanes.
                 a = np.moveaxis(a.reshape(-1, self.lanes, *a.shape[1:]), 1, -1)
             out[name] = np.ascontiguousarray(a)
@@ -549,7 +584,7 @@ class BatchedEngine:
         arrays = self._arrays(pre["matrices"])
         self._shapes = {name: a.shape for name, a in arrays.items()}
         for name, a in arrays.items():
-            if self.per_lane and name in LANE_FIELDS and name not in PER_REALISATION:
+            if self.lane_vectors and name in LANE_FIELDS and name not in PER_REALISATION:
                 setattr(self, name, new(vec, a.shape[:-1]))
             elif name in ROWS:
                 row = ti.types.vector(a.shape[-1], TI_DTYPE[a.dtype])
@@ -631,13 +666,23 @@ class BatchedEngine:
 
     # -- the step ---------------------------------------------------------------------
     # A matrix field's entry as block ``b`` reads it: one number every lane shares, or in
-    # a per-lane engine the lanes' own, a vector (``b`` is then the realisation's row for
-    # the fields of PER_REALISATION).
+    # a per-lane engine the lanes' own, a vector, or where the block's lanes share a model
+    # that model's number; a field of PER_REALISATION by the realisation's row
+    # (``own_entry``).
+    @ti.func
+    def owner(self, b):
+        """The index of block ``b``'s own entries: its model's where a block's lanes share
+        one (``block_model``), else ``b``."""
+        if ti.static(self.per_block):
+            return self.block_model[b]
+        else:
+            return b
+
     @ti.func
     def entry(self, f: ti.template(), b, i):
         """``f[i]``."""
         if ti.static(self.per_lane):
-            return f[b, i]
+            return f[self.owner(b), i]
         else:
             return f[i]
 
@@ -645,7 +690,7 @@ class BatchedEngine:
     def entry2(self, f: ti.template(), b, i, j):
         """``f[i, j]``."""
         if ti.static(self.per_lane):
-            return f[b, i, j]
+            return f[self.owner(b), i, j]
         else:
             return f[i, j]
 
@@ -653,36 +698,59 @@ class BatchedEngine:
     def entry3(self, f: ti.template(), b, i, j, k):
         """``f[i, j, k]``."""
         if ti.static(self.per_lane):
-            return f[b, i, j, k]
+            return f[self.owner(b), i, j, k]
         else:
             return f[i, j, k]
 
     @ti.func
     def row_entry(self, f: ti.template(), b, i, j, k: ti.template()):
         """Value ``k`` of row ``[i, j]`` of a field of ROWS."""
-        if ti.static(self.per_lane):
+        if ti.static(self.lane_vectors):
             return f[b, i, j, k]
+        elif ti.static(self.per_block):
+            return f[self.owner(b), i, j][k]
         else:
             return f[i, j][k]
+
+    @ti.func
+    def own_entry(self, f: ti.template(), r, j):
+        """``f[j]`` of realisation (row) ``r``, for a field of PER_REALISATION."""
+        if ti.static(self.per_lane):
+            return f[r, j]
+        else:
+            return f[j]
+
+    @ti.func
+    def own_entry3(self, f: ti.template(), r, q, j, m):
+        """``f[q, j, m]`` of realisation (row) ``r``, for a field of PER_REALISATION."""
+        if ti.static(self.per_lane):
+            return f[r, q, j, m]
+        else:
+            return f[q, j, m]
 
     @ti.func
     def damping(self, b, q, i, k: ti.template()):
         """Value ``k`` of row ``i`` of ``C_q`` as block ``b`` reads it: shared, or in a
         per-lane engine the beams' part plus each damper's scaled by the lanes' own value
         (``c_lane``: c1, c2, c3), so that no lane streams a ``C_q`` of its own."""
-        if ti.static(self.per_lane):
+        if ti.static(self.per_block):
+            return self.c_diagonals[self.owner(b), q, i][k]
+        elif ti.static(self.per_lane):
             own = ti.static(self.c_lane)
-            pads = own[b, 0] * self.c_pads[q, i][k]
-            return self.c_beams[i][k] + pads + (own[b, 1] * self.c_mortar[i][k]
-                                                + own[b, 2] * self.c_subgrade[i][k])  # fmt: skip
+            o = self.owner(b)
+            pads = own[o, 0] * self.c_pads[q, i][k]
+            return self.c_beams[i][k] + pads + (own[o, 1] * self.c_mortar[i][k]
+                                                + own[o, 2] * self.c_subgrade[i][k])  # fmt: skip
         else:
             return self.c_diagonals[q, i][k]
 
     @ti.func
     def lane_entry(self, f: ti.template(), b, lane, i):
         """``f[i]`` of one lane (a number)."""
-        if ti.static(self.per_lane):
+        if ti.static(self.lane_vectors):
             return f[b, i][lane]
+        elif ti.static(self.per_block):
+            return f[self.owner(b), i]
         else:
             return f[i]
 
@@ -805,14 +873,14 @@ class BatchedEngine:
         delta = ds
         for j in range(nw):
             for m in range(ti.max(j - w, 0), ti.min(j + w + 1, nw)):
-                delta[j] -= self.entry3(self.compliance, row, q, j, m) * F[m]
+                delta[j] -= self.own_entry3(self.compliance, row, q, j, m) * F[m]
         R = ti.Vector.zero(ti.f64, nw)
         J = ti.Matrix.identity(ti.f64, nw)
         for j in range(nw):
             fh, kt = self.hertz(delta[j])
             R[j] = F[j] - fh
             for m in range(ti.max(j - w, 0), ti.min(j + w + 1, nw)):
-                J[j, m] += kt * self.entry3(self.compliance, row, q, j, m)
+                J[j, m] += kt * self.own_entry3(self.compliance, row, q, j, m)
         for c in range(nw):  # the band keeps its width: no fill beyond it
             for r in range(c + 1, ti.min(c + w + 1, nw)):
                 f = J[r, c] / J[c, c]
@@ -1096,13 +1164,13 @@ class BatchedEngine:
                 self.s_veh[b, k] = zero
             for b, j in ti.ndrange(nb, self.nw):
                 zero = ti.Vector.zero(self.real, L)
-                f0 = ti.Vector([self.entry(self.f0, b * L + l, j) for l in ti.static(range(L))])
+                f0 = ti.Vector([self.own_entry(self.f0, b * L + l, j) for l in ti.static(range(L))])
                 self.force[b, j] = zero + ti.cast(f0, self.real)
                 self.force_max[b, j] = zero - ti.math.inf
                 self.force_min[b, j] = zero + ti.math.inf
                 self.unloaded[b, j] = zero
             for r, j in ti.ndrange(nb * L, self.nw):
-                self.force_r[r, j] = self.entry(self.f0, r, j)
+                self.force_r[r, j] = self.own_entry(self.f0, r, j)
         for b, k in ti.ndrange(nb, ti.static(len(LAYERS))):
             self.layer_min[b, k] = ti.Vector.zero(self.real, L) + ti.math.inf
         for b, k in ti.ndrange(nb, ti.static(len(LOAD_METRICS))):

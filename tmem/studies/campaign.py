@@ -9,16 +9,18 @@ A campaign file (YAML, beside the experiment that owns it)::
       band_4: [irregularity.band=[4,200]]
 
 :func:`run` checks every point first (its config, its run directory), then runs them
-one after another into ``RUNS/NAME`` (each a run directory
-like ``python -m tmem.experiment``'s), with one progress bar over the points beside the
-current point's own. The engine is reused wherever the compiled shape is the same
-(:func:`tmem.study.batched_engine`). A point whose stored result has the point's config
-is read back, not run; an unfinished one resumes where its kind resumes (batches,
-levels). Each point's seconds of run time, summed over the invocations that computed
-it, are kept in ``RUNS/NAME/timing.yaml``. The result is one tidy table, a row per
-point: ``point``, ``overrides``, ``kind``, ``seconds`` and the kind's row (each metric's
-statistics as ``<metric>/<statistic>``, or the rare-event answer), beside each point's
-result object (:class:`Points`); ``RUNS/campaign.csv`` holds the rows of every point run
+one after another into ``RUNS/NAME`` (each a run directory like ``python -m
+tmem.experiment``'s), with one progress bar over the points beside the current point's
+own. The engine is reused wherever the compiled shape is the same
+(:func:`tmem.study.batched_engine`), and consecutive points of a kind that runs points
+together (``run_together``: a Sobol design's samples) share its batches. A point whose
+stored result has the point's config is read back, not run; an unfinished one resumes
+where its kind resumes (batches, levels). Each point's seconds of run time, summed over
+the invocations that computed it (a group's shared equally), are kept in
+``RUNS/NAME/timing.yaml``. The result is one tidy table, a row per point: ``point``,
+``overrides``, ``kind``, ``seconds`` and the kind's row (each metric's statistics as
+``<metric>/<statistic>``, or the rare-event answer), beside each point's result object
+(:class:`Points`); ``RUNS/campaign.csv`` holds the rows of every point run
 into ``RUNS``.
 """
 
@@ -134,20 +136,43 @@ def run(campaign: Campaign, runs, extra=(), progress: bool = True, table: bool =
     runs = Path(runs)
     planned = check(campaign, runs, extra)
     results = {}
-    bar = tqdm(planned.items(), desc="campaign", unit="point", disable=not progress)
-    for name, (kind, scenario) in bar:
-        bar.set_postfix_str(name)
-        run_dir = runs / name
-        result = _finished(kind, run_dir, scenario)
-        if result is None:
+    for name, (kind, scenario) in planned.items():
+        results[name] = _finished(kind, runs / name, scenario)
+    bar = tqdm(total=len(planned), initial=sum(r is not None for r in results.values()),
+               desc="campaign", unit="point", disable=not progress)  # fmt: skip
+    with bar:
+        for kind, names in _groups(planned, [k for k, r in results.items() if r is None]):
+            bar.set_postfix_str(names[0] if len(names) == 1 else f"{names[0]}..{names[-1]}")
+            items = [(planned[name][1], runs / name) for name in names]
             start = time.monotonic()
-            result = kind.run(scenario, run_dir, {}, progress=progress, report=campaign.reports)
-            _add_seconds(run_dir, time.monotonic() - start)
-        results[name] = result
+            if len(names) == 1:
+                done = [kind.run(*items[0], {}, progress=progress, report=campaign.reports)]
+            else:
+                done = kind.run_together(items, progress=progress, report=campaign.reports)
+            seconds = (time.monotonic() - start) / len(names)
+            for name, result in zip(names, done):
+                _add_seconds(runs / name, seconds)
+                results[name] = result
+            bar.update(len(names))
     points = _points(campaign, runs, {k: kind for k, (kind, _) in planned.items()}, results)
     if table:
         write_table(runs, points.table)
     return points
+
+
+def _groups(planned: dict, names: list[str]):
+    """``(kind, names)`` of the points ``names`` to run, in order: consecutive points of
+    a kind that runs its points together (``run_together``: a Sobol design's samples
+    share engine batches) as one group, every other point alone."""
+    group = []
+    for name in names:
+        kind = planned[name][0]
+        if group and (kind is not group[0][0] or not hasattr(kind, "run_together")):
+            yield group[0][0], [n for _, n in group]
+            group = []
+        group.append((kind, name))
+    if group:
+        yield group[0][0], [n for _, n in group]
 
 
 def write_table(runs, table: pd.DataFrame) -> None:

@@ -13,8 +13,15 @@ writes no report of its own; at the end of the multirun :func:`gather` writes th
 samples' outputs, the indices and the report (``samples.csv``, ``sensitivity.csv``,
 ``report.md``).
 
-The irregularity's Monte Carlo noise is handled by common random numbers: realisation
-``i`` has the same profile at every sample (``crn=true``), so a sample's output, the mean
+With ``sensitivity.irregularity: true`` the profiles are a factor too: the design's
+coordinate of the irregularity picks each sample's realisations (``apply`` sets
+``first_realisation``), realisation ``r`` of every sample is replicate ``r`` of the
+whole design, and the indices are those of one passage, pooled over the replicates
+(:func:`replicates`): a parameter's share is stated against the irregularity's.
+
+Otherwise the irregularity's Monte Carlo noise is handled by common random numbers:
+realisation ``i`` has the same profile at every sample (``crn=true``), so a sample's
+output, the mean
 over its ``R = n_realisations`` realisations (the reduction rate from those means,
 thesis Eq. 7.1), is a deterministic function of the parameters, whose first-order and
 total indices SALib estimates (``sobol.analyze``, bootstrap intervals). What is left of
@@ -43,13 +50,18 @@ from tmem.errors import ConfigError, TmemError  # noqa: E402
 from tmem.metrics import metric_names  # noqa: E402
 from tmem.report import figure_grid, save_figure, write_text  # noqa: E402
 from tmem.scenario import Outputs, Scenario, Statistics  # noqa: E402
-from tmem.store import atomic_write, read_config, remove_temporaries  # noqa: E402
+from tmem.store import Store, atomic_write, read_config, remove_temporaries  # noqa: E402
 from tmem.studies import plain  # noqa: E402
 from tmem.studies.sweep import job_dirs, write_table  # noqa: E402
-from tmem.study import run_study, write_outputs  # noqa: E402
+from tmem.study import run_shared, write_outputs  # noqa: E402
 
 #: The swept coordinate of a sensitivity study.
 SAMPLE_KEY = "sensitivity.sample"
+#: The factor of the irregularity (``sensitivity.irregularity: true``): its coordinate
+#: ``x`` in [0, 1) picks the sample's profiles, realisations ``floor(x PROFILE_SETS) R``
+#: onwards (distinct for the design's points; realisation ``i`` draws from ``(seed, i)``).
+IRREGULARITY = "irregularity"
+PROFILE_SETS = 2**30
 
 
 @dataclass(frozen=True)
@@ -63,16 +75,22 @@ class Design:
     n_base: int
     seed: int
     outputs: tuple[str, ...] = ()
+    irregularity: bool = False
+
+    @property
+    def factors(self) -> tuple[str, ...]:
+        """The factors: the keys, then the irregularity if it is one."""
+        return (*self.keys, IRREGULARITY) if self.irregularity else self.keys
 
     @property
     def problem(self) -> dict:
         """SALib's problem definition."""
-        return {"num_vars": len(self.keys), "names": list(self.keys),
-                "bounds": [list(b) for b in self.bounds]}  # fmt: skip
+        bounds = [list(b) for b in self.bounds] + [[0.0, 1.0]] * self.irregularity
+        return {"num_vars": len(self.factors), "names": list(self.factors), "bounds": bounds}
 
     @property
     def n_samples(self) -> int:
-        return self.n_base * (len(self.keys) + 2)
+        return self.n_base * (len(self.factors) + 2)
 
     def samples(self) -> np.ndarray:
         """The design, ``[n_samples, D]`` (SI): the same for every job of the study."""
@@ -107,11 +125,13 @@ def design(cfg: DictConfig) -> Design | None:
     outputs = tuple(sens.outputs)
     if not outputs or len(set(outputs)) < len(outputs):
         raise ConfigError("sensitivity.outputs", list(outputs), "must name metrics, each once")
-    out = Design(tuple(params), tuple(bounds), int(n_base), int(cfg.seed), outputs)
+    irregularity = bool(sens.irregularity)
+    out = Design(tuple(params), tuple(bounds), int(n_base), int(cfg.seed), outputs, irregularity)
     if not 0 <= sens.sample < out.n_samples:
+        d = len(out.factors)
         raise ConfigError(
             SAMPLE_KEY, sens.sample,
-            f"must be in 0..{out.n_samples - 1} (n_base (D + 2) = {n_base} x {len(params) + 2})",
+            f"must be in 0..{out.n_samples - 1} (n_base (D + 2) = {n_base} x {d + 2})",
         )  # fmt: skip
     return out
 
@@ -125,8 +145,9 @@ def check_outputs(d: Design, names) -> None:
 
 
 def apply(cfg: DictConfig) -> DictConfig:
-    """``cfg`` with the parameters of its sensitivity sample set (a copy); ``cfg`` itself
-    outside a sensitivity study."""
+    """``cfg`` with the parameters of its sensitivity sample set (a copy; with the
+    irregularity a factor, its ``first_realisation`` too); ``cfg`` itself outside a
+    sensitivity study."""
     d = design(cfg)
     if d is None:
         return cfg
@@ -134,7 +155,29 @@ def apply(cfg: DictConfig) -> DictConfig:
     out = cfg.copy()
     for key, value in zip(d.keys, values):
         OmegaConf.update(out, key, float(value), merge=False)
+    if d.irregularity:
+        out.first_realisation = int(values[-1] * PROFILE_SETS) * int(cfg.n_realisations)
     return out
+
+
+def replicates(rows: dict, d: Design) -> pd.DataFrame:
+    """With the irregularity a factor: the design's outputs per realisation, each of a
+    sample's ``R`` realisations (in order) a replicate of the whole design, its profile
+    the one the design's irregularity coordinate picks for it. ``rows``: sample ->
+    its realisations' rows. One row per replicate and sample (the reduction rate is
+    each realisation's own, Eq. 7.1 of its forces)."""
+    frames = []
+    for sample, r in rows.items():
+        r = r.sort_values("realisation")
+        out = pd.DataFrame({"replicate": np.arange(len(r)), "sample": sample})
+        for name in d.outputs:
+            if name == "wheel_load_reduction_rate":
+                high, low = (r[f"contact_force_{e}"].to_numpy() for e in ("max", "min"))
+                out[name] = (high - low) / (high + low)
+            else:
+                out[name] = r[name].to_numpy()
+        frames.append(out)
+    return pd.concat(frames, ignore_index=True)
 
 
 def outputs(table: pd.DataFrame, d: Design, confidence: float) -> pd.DataFrame:
@@ -152,8 +195,11 @@ def outputs(table: pd.DataFrame, d: Design, confidence: float) -> pd.DataFrame:
 def indices(per_sample: pd.DataFrame, d: Design, confidence: float, resamples: int) -> pd.DataFrame:
     """First-order (``S1``) and total (``ST``) Sobol indices of each output with their
     intervals at ``confidence`` (SALib's bootstrap of ``resamples`` over the base
-    samples: the study's ``statistics.bootstrap``): one row per output and parameter.
-    Needs every sample."""
+    samples: the study's ``statistics.bootstrap``): one row per output and factor.
+    Needs every sample. ``per_sample`` may hold replicates of the design
+    (:func:`replicates`, a ``replicate`` column): they are pooled, each replicate's
+    base samples more base samples of one design (SALib reads the outputs in groups of
+    ``D + 2``, one base sample each)."""
     from SALib.analyze import sobol
 
     have = set(per_sample["sample"])
@@ -163,16 +209,17 @@ def indices(per_sample: pd.DataFrame, d: Design, confidence: float, resamples: i
             f"{len(have)} of {d.n_samples} samples finished (missing {missing[:5]}...): "
             "rerun the study's command to finish it"
         )
-    per_sample = per_sample.sort_values("sample")  # SALib reads Y in design order
+    order = [c for c in ("replicate", "sample") if c in per_sample]
+    per_sample = per_sample.sort_values(order)  # SALib reads Y in design order
     # The bootstrap is seeded from the study's seed (+ 1: SALib takes a seed of 0 for none).
     rows = []
     for name in d.outputs:
         y = per_sample[name].to_numpy(dtype=float)
         si = sobol.analyze(d.problem, y, calc_second_order=False, num_resamples=resamples,
                            conf_level=confidence, seed=d.seed + 1)  # fmt: skip
-        se = per_sample[f"{name}/se"].to_numpy(dtype=float)
+        se = per_sample.get(f"{name}/se", pd.Series(np.nan)).to_numpy(dtype=float)
         noise = np.mean(se**2) / np.var(y) if np.var(y) > 0 else np.nan
-        for k, key in enumerate(d.keys):
+        for k, key in enumerate(d.factors):
             rows.append({
                 "output": name, "parameter": key,
                 "S1": si["S1"][k], "S1_low": si["S1"][k] - si["S1_conf"][k],
@@ -225,11 +272,20 @@ def check(scenario: Scenario, run_dir, point: dict | None = None) -> None:
 def run(
     scenario, run_dir, point: dict | None = None, progress: bool = True, report: bool = False
 ) -> Sample:
-    """Run (or resume) one sample of the design: a plain study without a report (the
-    design reports as a whole, whatever ``report`` asks)."""
-    table = run_study(scenario, run_dir, point, progress, report=False)
-    summary = plain.Summary.of(table, scenario.statistics, run_dir)
-    return Sample(int(scenario.config[SECTION]["sample"]), summary)
+    """Run (or resume) one sample of the design: :func:`run_together` of one."""
+    return run_together([(scenario, run_dir)], progress)[0]
+
+
+def run_together(items, progress: bool = True, report: bool = False) -> list[Sample]:
+    """Run (or resume) samples ``items`` (``[(scenario, run_dir)]``), each a plain study
+    without a report (the design reports as a whole, whatever ``report`` asks), in
+    shared engine batches (:func:`tmem.study.run_shared`: those of one engine shape,
+    e.g. at one speed, as blocks of one batch): a sample's numbers are the same alone or
+    beside others."""
+    tables = run_shared(items, progress)
+    return [Sample(int(scenario.config[SECTION]["sample"]),
+                   plain.Summary.of(table, scenario.statistics, run_dir))
+            for (scenario, run_dir), table in zip(items, tables)]  # fmt: skip
 
 
 def load(run_dir) -> Sample | None:
@@ -280,12 +336,18 @@ def gather(sweep_dir, rebuild: bool = False) -> str:
 def write_sensitivity(sweep_dir: Path, table: pd.DataFrame, design, statistics: Statistics) -> None:
     """``samples.csv`` (each sample's parameters and outputs), ``sensitivity.csv`` (the
     Sobol indices) and the sensitivity report of a sweep over a design's samples, at the
-    samples' ``statistics.*``."""
+    samples' ``statistics.*``; with the irregularity a factor, the indices are those of
+    one passage (:func:`replicates` of the samples' rows)."""
     confidence = statistics.confidence
     per_sample = outputs(table, design, confidence)
-    values = pd.DataFrame(design.samples()[per_sample["sample"]], columns=list(design.keys))
+    values = pd.DataFrame(design.samples()[per_sample["sample"]], columns=list(design.factors))
     samples = pd.concat([per_sample[["sample"]], values, per_sample.drop(columns="sample")], axis=1)
-    idx = indices(per_sample, design, confidence, statistics.bootstrap)
+    if design.irregularity:
+        rows = {int(read_config(job)[SECTION]["sample"]): Store.open(job).rows()
+                for job in job_dirs(sweep_dir)}  # fmt: skip
+        idx = indices(replicates(rows, design), design, confidence, statistics.bootstrap)
+    else:
+        idx = indices(per_sample, design, confidence, statistics.bootstrap)
     for name, frame in (("samples.csv", samples), ("sensitivity.csv", idx)):
         atomic_write(sweep_dir / name, lambda p, f=frame: f.to_csv(p, index=False))
     write_report(sweep_dir, design, per_sample, idx, confidence)
@@ -298,25 +360,35 @@ def write_report(sweep_dir, design, per_sample: pd.DataFrame, idx: pd.DataFrame,
     ``per_sample`` from :func:`outputs`, ``idx`` from :func:`indices`."""
     sweep_dir = Path(sweep_dir)
     remove_temporaries(sweep_dir / "figures")
-    keys, outputs = list(design.keys), list(idx["output"].unique())
+    keys, outputs = list(design.factors), list(idx["output"].unique())
     level = f"{100 * confidence:g} %"
+    r = int(per_sample["n"].min())
+    if design.irregularity:
+        what = (f"each of {r} realisations a replicate of the design, with the irregularity "
+                "a factor (a sample's profiles are its own, picked by the design), so the "
+                "indices are those of one passage, pooled over the replicates")  # fmt: skip
+    else:
+        what = (f"each the mean over {r} realisations with common random numbers (the same "
+                "profiles at every sample)")  # fmt: skip
     out = ["# tmem sensitivity report", "",
-           f"Sobol indices of {len(keys)} parameters (uniform over the bounds below) from "
+           f"Sobol indices of {len(keys)} factors (uniform over the bounds below) from "
            f"{design.n_samples} samples (N = {design.n_base} base samples of the Saltelli "
-           f"design, seed {design.seed}), each the mean over {int(per_sample['n'].min())} "
-           "realisations with common random numbers (the same profiles at every sample). "
-           f"S1: first-order index; ST: total index; [{level} bootstrap interval].", "",
-           "| parameter | low | high |", "|---|---|---|"]  # fmt: skip
-    out += [f"| `{k}` | {lo:.4g} | {hi:.4g} |" for k, (lo, hi) in zip(keys, design.bounds)]
+           f"design, seed {design.seed}), {what}. S1: first-order index; ST: total index; "
+           f"[{level} bootstrap interval].", "",
+           "| factor | low | high |", "|---|---|---|"]  # fmt: skip
+    out += [f"| `{k}` | {lo:.4g} | {hi:.4g} |" for k, (lo, hi) in zip(design.keys, design.bounds)]
+    out += [f"| `{IRREGULARITY}` | the profiles | |"] * design.irregularity
     for name in outputs:
         rows = idx[idx["output"] == name].sort_values("ST", ascending=False)
-        out += ["", f"## {name}", "", "| parameter | S1 | ST |", "|---|---|---|"]
+        out += ["", f"## {name}", "", "| factor | S1 | ST |", "|---|---|---|"]
         for r in rows.itertuples():
             out.append(f"| `{r.parameter}` | {r.S1:.3f} [{r.S1_low:.3f}, {r.S1_high:.3f}] | "
                        f"{r.ST:.3f} [{r.ST_low:.3f}, {r.ST_high:.3f}] |")  # fmt: skip
         share = rows["noise_share"].iloc[0]
-        out += ["", f"Sum of S1: {rows['S1'].sum():.3f}. Within-sample scatter of the mean "
-                f"(standard error squared) / variance across samples: {share:.2g}."]  # fmt: skip
+        out += ["", f"Sum of S1: {rows['S1'].sum():.3f}."]
+        if not design.irregularity:
+            out[-1] += (" Within-sample scatter of the mean (standard error squared) / "
+                        f"variance across samples: {share:.2g}.")  # fmt: skip
     fig, axes = figure_grid(len(outputs))
     y = np.arange(len(keys))
     for ax, name in zip(axes, outputs):

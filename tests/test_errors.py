@@ -94,8 +94,9 @@ CASES = [
      "the vehicle is moving loads"),
     (["track.subgrade.k=40e6", "+uncertain.track.subgrade.k.uniform=[30e6,50e6]"],
      "track.subgrade.k=40000000.0", "is uncertain (uncertain.track.subgrade.k): set it one way"),
-    (["+study=rare_event", "+uncertain.track.subgrade.k.uniform=[50e6,80e6]"],
-     "uncertain=['track.subgrade.k']", "a rare-event study does not draw uncertain inputs yet"),
+    (["+study=rare_event", "rare_event.method=mixture", "irregularity.amplitudes=gaussian",
+      "+uncertain.track.subgrade.k.uniform=[50e6,80e6]"], "uncertain=['track.subgrade.k']",
+     "a mixture run (rare_event.method=mixture) does not draw uncertain inputs yet"),
 ]  # fmt: skip
 
 

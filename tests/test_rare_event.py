@@ -12,6 +12,7 @@ from tmem.scenario import Scenario
 from tmem.studies import importance, rare_event
 from tmem.studies.rare_event import AT_LEAST_HALF, ESTIMATE, Result, load_levels
 from tmem.summarise import main as summarise
+from tmem.uncertain import values
 
 #: 20 passages a level, two chains: a threshold reached in about three levels.
 RARE = [*TINY, "+study=rare_event", "speed_kmh=400", "rare_event.metric=contact_force_max",
@@ -260,3 +261,29 @@ def test_a_multirun_over_seeds_is_merged_at_its_end(tmp_path):
 def test_a_run_directory_of_another_config_is_refused(refused, whole):
     code, out = refused([*RARE, "rare_event.p0=0.2", f"hydra.run.dir={whole[0]}"])
     assert code == 2 and "holds results of a different config" in out.err, out.err
+
+
+def test_the_chains_move_an_uncertain_input_with_the_profile(tmp_path):
+    """With the subgrade uncertain, ``u`` holds one more component: level 0 is the plain
+    study's first passages (their drawn values exactly; their responses to 1e-9, the
+    profiles synthesised from ``u`` rather than drawn: seen 1e-13), the chains move the
+    value with the profile, and the report names the most probable failure's value (the
+    design point in parameter space)."""
+    law = "+uncertain.track.subgrade.k.lognormal={median:65e6,cov:0.3}"
+    run_dir = tmp_path / "run"
+    study(run_dir, law, "rare_event.threshold=1.7e5")  # reached in two levels
+    levels = load_levels(run_dir)
+    scenario = Scenario.from_config(tmem.load_config([*RARE, law]))
+    drawn = scenario.parameters(scenario.stream({}), range(20))
+    assert values(scenario.uncertain, levels[0].u[:, -1:]).equals(drawn)
+    plain = tmem.simulate_batch(scenario, range(20))
+    y0 = [m["contact_force_max"] for m in plain.metrics]
+    assert levels[0].y == pytest.approx(y0, rel=1e-9)
+    span = scenario.profile_span
+    assert levels[0].u.shape[1] == scenario.irregularity.dimension(span[1]) + 1
+    z = levels[1].candidates[:, -1]
+    moved = ~np.isin(np.round(z, 12), np.round(levels[0].u[:, -1], 12))
+    assert moved.any()  # a chain's candidate drew its own subgrade
+    report = (run_dir / "report.md").read_text()
+    assert "The most probable failure's uncertain inputs" in report
+    assert "- `track.subgrade.k` = " in report

@@ -36,6 +36,7 @@ from tmem import subset  # noqa: E402
 from tmem.errors import ConfigError, TmemError  # noqa: E402
 from tmem.irregularity import RandomIrregularity  # noqa: E402
 from tmem.metrics import metric_names  # noqa: E402
+from tmem.parameters import lane_models  # noqa: E402
 from tmem.report import fmt, save_figure, write_text  # noqa: E402
 from tmem.stats import wilson_interval  # noqa: E402
 from tmem.store import (  # noqa: E402
@@ -50,6 +51,7 @@ from tmem.store import (  # noqa: E402
 from tmem.store import without as config_without  # noqa: E402
 from tmem.studies.plain import refuse_uncertain  # noqa: E402
 from tmem.studies.sweep import jobs  # noqa: E402
+from tmem.uncertain import normals, parse, values  # noqa: E402
 from tmem.viz.recording import (  # noqa: E402
     log_records,
     markdown_table,
@@ -226,7 +228,9 @@ class Failure:
 
 class Evaluator:
     """The engine as subset simulation calls it: standard-normal vectors ``u`` (rows) to
-    responses ``y = sign * metric`` and the metrics of each passage."""
+    responses ``y = sign * metric`` and the metrics of each passage. ``u`` holds the
+    irregularity's components, then one per uncertain input (SPEC 10), so the chains
+    move a passage's parameters with its profile."""
 
     def __init__(self, scenario, settings: Settings, seed: int):
         from tmem.study import BatchRunner
@@ -239,21 +243,44 @@ class Evaluator:
 
     @property
     def dimension(self) -> int:
-        return self.scenario.irregularity.dimension(self.span[1])
+        """Components of ``u``: the irregularity's and the uncertain inputs'."""
+        return self.scenario.irregularity.dimension(self.span[1]) + len(self.scenario.uncertain)
 
     def level0(self) -> np.ndarray:
-        """``u`` of realisations ``0 .. N - 1``, from ``(seed, i)``."""
-        irr = self.scenario.irregularity
-        return irr.normals(self.span[1], self.runner.seed, range(self.settings.n))
+        """``u`` of realisations ``0 .. N - 1``, from ``(seed, i)``: the profiles and the
+        parameters of a plain study's first ``N``."""
+        irr, n = self.scenario.irregularity, range(self.settings.n)
+        u = irr.normals(self.span[1], self.runner.seed, n)
+        m = len(self.scenario.uncertain)
+        return np.hstack([u, normals(self.runner.seed, n, m)]) if m else u
 
     def profiles(self, u):
-        return self.scenario.irregularity.from_normals(*self.span, u)
+        """The profiles of the passages ``u`` (rows)."""
+        return self.scenario.irregularity.from_normals(*self.span, self._split(u)[0])
+
+    def parameters(self, u) -> pd.DataFrame | None:
+        """The uncertain inputs' values of the passages ``u`` (rows; None: none)."""
+        z = self._split(u)[1]
+        return values(self.scenario.uncertain, z) if z.shape[1] else None
+
+    def models(self, u):
+        """Each passage's own model (None: the scenario's)."""
+        table = self.parameters(u)
+        return None if table is None else lane_models(self.scenario, table, len(table))
+
+    def _split(self, u):
+        u = np.atleast_2d(u)
+        d = u.shape[1] - len(self.scenario.uncertain)
+        return u[:, :d], u[:, d:]
 
     def __call__(self, u):
         size, rows = self.runner.batch_size, []
         for i in range(0, len(u), size):
-            profiles = self.profiles(u[i : i + size])
-            rows += self.runner.run_profiles(range(len(profiles)), profiles).metrics
+            block = u[i : i + size]
+            profiles = self.profiles(block)
+            rows += self.runner.run_profiles(
+                range(len(profiles)), profiles, self.models(block)
+            ).metrics
             if self.bar is not None:
                 self.bar.update(len(profiles))
         table = pd.DataFrame(rows)
@@ -484,11 +511,11 @@ def scenario(cfg):
 
 def check(scenario, run_dir, point: dict | None = None) -> None:
     """Everything a run checks before it writes: the settings, the run directory."""
-    refuse_uncertain(scenario, "a rare-event study")
     config = config_without(scenario.config, ("hydra",))
     if Settings.of(scenario).method == "mixture":
         from tmem.studies import importance
 
+        refuse_uncertain(scenario, "a mixture run (rare_event.method=mixture)")
         importance.check_resumable(Path(run_dir), config)
     else:
         check_resumable(Path(run_dir), config)
@@ -539,7 +566,8 @@ def run(
         return result
     record_passages(run_dir, scenario, evaluate, result.picks())
     amplitudes = scenario.irregularity.amplitudes
-    write_report(run_dir, result, scenario.outputs.description, amplitudes, evaluate.dimension)
+    write_report(run_dir, result, scenario.outputs.description, amplitudes, evaluate.dimension,
+                 scenario.uncertain)  # fmt: skip
     write_recording(run_dir, result)
     return result
 
@@ -593,8 +621,11 @@ def summarise(run_dir) -> str:
     result = Result.load(run_dir)
     result.save(run_dir)
     dimension = len(result.levels[0].u[0])
-    amplitudes = read_config(run_dir)["irregularity"].get("amplitudes", "fixed")
-    write_report(run_dir, result, Outputs.stored(run_dir).description, amplitudes, dimension)
+    config = read_config(run_dir)
+    amplitudes = config["irregularity"].get("amplitudes", "fixed")
+    uncertain = parse(config.get("uncertain") or {})
+    write_report(run_dir, result, Outputs.stored(run_dir).description, amplitudes, dimension,
+                 uncertain)  # fmt: skip
     write_recording(run_dir, result)
     return result.lines(run_dir)
 
@@ -610,8 +641,9 @@ def record_passages(run_dir: Path, scenario, evaluate: Evaluator, picks: dict) -
     labels = sorted(picks)
     runner = BatchRunner(scenario, len(labels), evaluate.runner.seed)
     runner.record = labels
-    profiles = evaluate.profiles(np.stack([picks[k][1] for k in labels]))
-    out = runner.run_profiles(labels, profiles)
+    u = np.stack([picks[k][1] for k in labels])
+    profiles = evaluate.profiles(u)
+    out = runner.run_profiles(labels, profiles, evaluate.models(u))
     store.write_scene(*scene(scenario))
     for label, profile in zip(labels, profiles):
         store.write_record(label, out.records[label], runner.irregularity_of(profile))
@@ -648,10 +680,27 @@ def compare_curves(settings: Settings, confidence: float):
 
 
 # -- the report and the recording -------------------------------------------------------
-def write_report(run_dir, result: Result, description, amplitudes: str, dimension: int) -> Path:
+def design_point(failure: Failure | None, uncertain) -> list[str]:
+    """The report's lines on the uncertain inputs' values at the most probable failure
+    (the design point in parameter space; none without uncertain inputs)."""
+    if failure is None or not uncertain:
+        return []
+    z = failure.u[-len(uncertain) :]
+    x = values(uncertain, z[None]).iloc[0]
+    lines = ["The most probable failure's uncertain inputs (the design point in parameter "
+             "space; z: its standard-normal coordinate):", ""]  # fmt: skip
+    lines += [f"- `{u.key}` = {x[u.key]:.4g} (z = {zj:+.2f}; {u.text()})"
+              for u, zj in zip(uncertain, z)]  # fmt: skip
+    return [*lines, ""]
+
+
+def write_report(
+    run_dir, result: Result, description, amplitudes: str, dimension: int, uncertain=()
+) -> Path:
     """``report.md`` and ``figures/{exceedance,levels}.png`` of a rare-event run:
-    ``description`` (the scenario's lines), the irregularity's ``amplitudes``, and the
-    ``dimension`` of ``u``."""
+    ``description`` (the scenario's lines), the irregularity's ``amplitudes``, the
+    ``dimension`` of ``u`` and the ``uncertain`` inputs (its last components), whose
+    values at the most probable failure it names."""
     run_dir = Path(run_dir)
     remove_temporaries(run_dir / "figures")
     settings, levels, confidence = result.settings, result.levels, result.confidence
@@ -665,12 +714,14 @@ def write_report(run_dir, result: Result, description, amplitudes: str, dimensio
         "# tmem rare-event report",
         "",
         *description,
-        f"- irregularity amplitudes {amplitudes}; u has {dimension} standard-normal components",
+        f"- irregularity amplitudes {amplitudes}; u has {dimension} standard-normal components"
+        + (f", the last {len(uncertain)} the uncertain inputs'" if uncertain else ""),
         f"- subset simulation: N = {settings.n} per level, p0 = {settings.p0:g}, "
         f"{int(last['evaluations'])} evaluations in {len(levels)} levels",
         "",
         answer,
         "",
+        *design_point(result.failure, uncertain),
         f"## Levels ({conf} lognormal intervals from Au & Beck's CoV)",
         "",
         "| level | threshold | P(beyond) | CoV | interval | evaluations | acceptance |",

@@ -384,18 +384,19 @@ def run_study(
 
 
 def run_shared(items, progress: bool = True) -> list[pd.DataFrame]:
-    """Run (or resume) the studies ``items`` (``[(scenario, run_dir)]``, each stored as
-    :func:`run_study` stores it, without a report) in shared engine batches: those of
-    one engine shape (plan and solver settings) pack their batches, each padded to
-    whole blocks with copies of its last realisation, into engine batches of
-    ``solver.batch_size`` lanes, a block holding its study's model once
-    (``BatchedEngine(per_block=True)``). A study's numbers are the same whichever
+    """Run (or resume) the studies ``items`` (``[(scenario, run_dir, point)]``, each
+    stored as :func:`run_study` stores it at its grid ``point``, without a report) in
+    shared engine batches: those of one engine shape (plan and solver settings) pack
+    their batches, each padded to whole blocks with copies of its last realisation, into
+    engine batches of ``solver.batch_size`` lanes, a block holding its study's model
+    once (``BatchedEngine(per_block=True)``). A study's numbers are the same whichever
     studies share its batches, or none (a study alone runs the same way). Studies that
     record realisations fill batches of their own (the engine records by realisation
     index). Returns each study's summary table."""
     from tmem.solve.batched import BatchOutput
 
-    started = [(scenario, *start_study(scenario, run_dir)) for scenario, run_dir in items]
+    started = [(scenario, *start_study(scenario, run_dir, point))
+               for scenario, run_dir, point in items]  # fmt: skip
     units = [(s, runner, store, k, plan.batch(k)) for s, runner, store, plan, done in started
              for k in range(plan.n_batches) if k not in done]  # fmt: skip
     # An engine batch of solver.batch_size lanes, or fewer where a shape has fewer.
@@ -434,7 +435,7 @@ def run_shared(items, progress: bool = True) -> list[pd.DataFrame]:
         for _, _, store, _, _ in started:
             store.discard()
         raise
-    return [write_outputs(run_dir, s.outputs, report=False) for s, run_dir in items]
+    return [write_outputs(run_dir, s.outputs, report=False) for s, run_dir, _ in items]
 
 
 def _blocks(scenario: Scenario, n: int) -> int:

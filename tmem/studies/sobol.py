@@ -272,7 +272,8 @@ def check(scenario: Scenario, run_dir, point: dict | None = None) -> None:
 def run(
     scenario, run_dir, point: dict | None = None, progress: bool = True, report: bool = False
 ) -> Sample:
-    """Run (or resume) one sample of the design: :func:`run_together` of one."""
+    """Run (or resume) one sample of the design: :func:`run_together` of one (its grid
+    point is its sample's, whatever ``point`` says)."""
     return run_together([(scenario, run_dir)], progress)[0]
 
 
@@ -281,8 +282,10 @@ def run_together(items, progress: bool = True, report: bool = False) -> list[Sam
     without a report (the design reports as a whole, whatever ``report`` asks), in
     shared engine batches (:func:`tmem.study.run_shared`: those of one engine shape,
     e.g. at one speed, as blocks of one batch): a sample's numbers are the same alone or
-    beside others."""
-    tables = run_shared(items, progress)
+    beside others. Each is stored at its grid point ``{sensitivity.sample: j}``, as a
+    job of the multirun over the samples is (its rows, its profiles' stream)."""
+    points = [{SAMPLE_KEY: int(scenario.config[SECTION]["sample"])} for scenario, _ in items]
+    tables = run_shared([(*item, point) for item, point in zip(items, points)], progress)
     return [Sample(int(scenario.config[SECTION]["sample"]),
                    plain.Summary.of(table, scenario.statistics, run_dir))
             for (scenario, run_dir), table in zip(items, tables)]  # fmt: skip

@@ -1,17 +1,22 @@
 """What a Sobol sample costs against its realisations' engine time (issue 38, item 4).
 
-A sample of the ranking at speed (experiments/sensitivity_speed: 8 realisations, one batch
-of two 4-lane blocks, the default window, +study=sobol) is run as a point of a campaign,
-in this process, as the experiment runs it; its seconds are compared with the engine
-time of 8 realisations in full batches (the default study's engine: 64 realisations,
-16-lane blocks), measured in the same run. The sample's time is split into its scenario
-(config, gate, model, plan), its engine call and the rest (store, summary).
+Samples of ``R`` realisations at one speed (the default window, ``+study=sobol``, one
+``R``-lane block a sample, engine batches of 64 lanes, each block holding its sample's
+model once; ``R`` = 8 as the ranking at speed runs them, 16 as the default design) are
+run as the points of a campaign in this process, as an experiment runs them; their
+seconds are compared with the engine time of ``R`` realisations of the plain default
+study in full batches (64 realisations in 16-lane blocks, an engine of its own: its
+``run`` alone), measured in the same run, alternating with each shape's rounds. A
+sample's seconds include its scenario (config, gate, model, plan: built for every point
+before any runs), its share of loading the batch (each block's matrices,
+factorisations and equilibrium) and of the integration, and its store and summary.
 
     python benchmarks/sobol_samples.py            # prints and writes results/sobol_samples.json
-    python benchmarks/sobol_samples.py --quick    # fewer samples
+    python benchmarks/sobol_samples.py --quick    # one round
 """
 
 import argparse
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -20,61 +25,86 @@ from summary import write
 
 import tmem
 from tmem import studies
+from tmem.solve.batched import BatchedEngine
 from tmem.studies.campaign import Campaign, run
-from tmem.study import BatchRunner
 
 HERE = Path(__file__).resolve().parent
-#: A sample as the ranking at speed runs it (its run.py: --r 8, lanes r / 2).
-SAMPLE = ["+study=sobol", "n_realisations=8", "solver.batch_size=8", "solver.lanes=4",
-          "record=[]", "frames=0"]  # fmt: skip
+#: Sample shapes: realisations a sample (8 as the ranking at speed runs them, 16 as the
+#: default design does) in blocks of as many lanes, engine batches of 64 lanes.
+SHAPES = (8, 16)
+BATCH = 64
 
 
-def engine_seconds_per_realisation(n: int) -> float:
-    """The default engine's seconds per realisation over ``n`` realisations in full
-    batches (compiled first)."""
-    scenario = studies.scenario(tmem.load_config(["record=[]", "frames=0"]))
-    runner = BatchRunner(scenario)
-    runner.run(range(runner.batch_size))  # compiles
+def overrides(r: int) -> list[str]:
+    """A sample of ``r`` realisations in one ``r``-lane block, ``BATCH // r`` a batch."""
+    return ["+study=sobol", f"n_realisations={r}", f"solver.batch_size={BATCH}",
+            f"solver.lanes={r}", "record=[]", "frames=0"]  # fmt: skip
+
+
+class Plain:
+    """The default study's engine in full batches, built apart from the one the studies
+    keep (``tmem.study.batched_engine``), so that the samples' campaigns leave it be."""
+
+    def __init__(self):
+        scenario = studies.scenario(tmem.load_config(["record=[]", "frames=0"]))
+        s = scenario.solver
+        self.scenario, self.next = scenario, 0
+        grid = scenario.profiles(scenario.seed, [0])[0].grid
+        kw = dict(batch_size=s.batch_size, lanes=s.lanes, diagonals=s.diagonals)
+        self.engine = BatchedEngine(scenario.model, scenario.plan, profile_grid=grid, **kw)
+
+    def seconds(self) -> float:
+        """Seconds per realisation of the next full batch (its profiles drawn first)."""
+        size = self.engine.batch_size
+        labels = range(self.next, self.next + size)
+        self.next += size
+        profiles = self.scenario.profiles(self.scenario.seed, labels)
+        start = time.perf_counter()
+        self.engine.run(labels, profiles)
+        return (time.perf_counter() - start) / size
+
+
+def sample_seconds(r: int, first: int, runs: Path) -> tuple[float, float]:
+    """Seconds per sample of two engine batches of samples of ``r`` realisations from
+    ``first``, as campaign points, and of building one sample's scenario."""
+    k = 2 * BATCH // r
+    points = {str(j): (f"sensitivity.sample={j}",) for j in range(first, first + k)}
     start = time.perf_counter()
-    runner.run_all(range(n))
-    return (time.perf_counter() - start) / n
-
-
-def sample_seconds(k: int, runs: Path) -> dict:
-    """Seconds of ``k`` samples as campaign points, and of one sample's parts."""
-    points = {str(j): (f"sensitivity.sample={j}",) for j in range(k + 1)}
-    warm = Campaign({"0": points["0"]}, tuple(SAMPLE))
-    run(warm, runs, progress=False)  # compiles the sample's engine
-    start = time.perf_counter()
-    run(Campaign({j: p for j, p in points.items() if j != "0"}, tuple(SAMPLE)), runs,
-        progress=False)  # fmt: skip
+    run(Campaign(points, tuple(overrides(r)), reports=False), runs, progress=False)
     whole = (time.perf_counter() - start) / k
-    t0 = time.perf_counter()
-    cfg = tmem.load_config([*SAMPLE, f"sensitivity.sample={k + 1}"])
-    scenario = studies.scenario(cfg)
-    t1 = time.perf_counter()
-    BatchRunner(scenario).run(range(8))
-    t2 = time.perf_counter()
-    return {"sample_s": whole, "scenario_s": t1 - t0, "engine_s": t2 - t1}
+    start = time.perf_counter()
+    studies.scenario(tmem.load_config([*overrides(r), f"sensitivity.sample={first}"]))
+    return whole, time.perf_counter() - start
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--out", default=str(HERE / "results" / "sobol_samples.json"))
     args = parser.parse_args()
-    k, n = (4, 64) if args.quick else (12, 128)
-    per = engine_seconds_per_realisation(n)
+    rounds = 1 if args.quick else args.rounds
+    plain = Plain()
+    plain.seconds()  # compiles the default engine
+    result = {"rounds": rounds}
     with tempfile.TemporaryDirectory() as tmp:
-        parts = sample_seconds(k, Path(tmp))
-    full = 8 * per
-    result = {
-        "samples": k, "realisations_per_sample": 8, "full_batch_realisations": n,
-        "engine_s_per_realisation_full_batches": per, "engine_s_of_8_in_full_batches": full,
-        **parts, "rest_s": parts["sample_s"] - parts["scenario_s"] - parts["engine_s"],
-        "ratio_sample_to_8_in_full_batches": parts["sample_s"] / full,
-        "ratio_sample_engine_to_8_in_full_batches": parts["engine_s"] / full,
-    }  # fmt: skip
+        for r in SHAPES:  # each shape's engine compiled (one full batch), then its rounds
+            runs = Path(tmp) / str(r)
+            warm = {f"w{j}": (f"sensitivity.sample={j}",) for j in range(BATCH // r)}
+            run(Campaign(warm, tuple(overrides(r)), reports=False), runs, progress=False)
+            per, samples, scenarios = [], [], []
+            for k in range(rounds):
+                per.append(plain.seconds())
+                whole, scenario = sample_seconds(r, BATCH + k * 2 * BATCH // r, runs)
+                samples.append(whole)
+                scenarios.append(scenario)
+            engine, sample = statistics.median(per), statistics.median(samples)
+            result |= {
+                f"r{r}_plain_s_per_realisation": engine, f"r{r}_plain_s_of_{r}": r * engine,
+                f"r{r}_sample_s": sample, f"r{r}_scenario_s": statistics.median(scenarios),
+                f"r{r}_ratio_sample_to_plain": sample / (r * engine),
+                f"r{r}_plain_s_each_round": per, f"r{r}_sample_s_each_round": samples,
+            }  # fmt: skip
     write(result, args.out)
 
 

@@ -69,13 +69,15 @@ def newton_keys(solver: Solver):
 _LAST_ENGINE: dict = {}
 
 
-def batched_engine(scenario: Scenario, n: int, record, profile, models=None):
+def batched_engine(scenario: Scenario, n: int, record, profile, models=None, per_block=False):
     """A :class:`~tmem.solve.batched.BatchedEngine` of ``scenario`` for ``n`` realisations
     at a time (at most ``solver.batch_size``) on the sample grid of ``profile`` (None:
     smooth): the last one built, holding this scenario's model (``models``: one per
-    realisation of the next run, each lane its own), if it has the same shape and
-    settings (it may record other realisations, as many). Valid until the next call
-    (which may hand it to another scenario)."""
+    realisation of the next run, each lane its own; ``per_block``: each block's lanes
+    one model, held once), if it has the same shape and settings (it may record other
+    realisations, as many). Valid until the next call (which may hand it to another
+    scenario). The engine's kind is the caller's choice, never the batch's: a
+    realisation's numbers must not depend on which others share its batch."""
     from tmem.solve.batched import BatchedEngine
 
     s = scenario.solver
@@ -92,7 +94,7 @@ def batched_engine(scenario: Scenario, n: int, record, profile, models=None):
         frames=scenario.frames,
         profile_grid=None if profile is None else profile.grid,
         per_lane=models is not None,
-        per_block=models is not None and shared_by_blocks(models, s.lanes),
+        per_block=per_block,
     )
     # The engine serves any realisations to record, as many as it was built with.
     key = (scenario.plan, tuple({**settings, "record": len(settings["record"])}.items()))
@@ -111,12 +113,6 @@ def batched_engine(scenario: Scenario, n: int, record, profile, models=None):
     model = scenario.model if models is None else models
     _LAST_ENGINE[key] = BatchedEngine(model, scenario.plan, **settings)
     return _LAST_ENGINE[key]
-
-
-def shared_by_blocks(models, lanes: int) -> bool:
-    """Whether each block of ``lanes`` consecutive realisations shares one model (the
-    same object): the engine then holds a block's matrices once, not once per lane."""
-    return all(m is models[i - i % lanes] for i, m in enumerate(models))
 
 
 def close_engine() -> None:
@@ -171,17 +167,18 @@ class BatchRunner:
         """The realisations' own values of the uncertain keys (None: none uncertain)."""
         return self.scenario.parameters(self.seed, realisations)
 
-    def run_profiles(self, labels, profiles, models=None):
+    def run_profiles(self, labels, profiles, models=None, per_block=False):
         """Integrate up to ``batch_size`` realisations on the given ``profiles``
         (:class:`~tmem.irregularity.Profile`), named ``labels`` (those in ``record`` are
         recorded); ``models``: each realisation's own model (its own parameters,
-        :func:`tmem.parameters.lane_models`), or None for the scenario's."""
+        :func:`tmem.parameters.lane_models`), or None for the scenario's; ``per_block``:
+        the models are a block's each (see :func:`batched_engine`)."""
         labels = [int(r) for r in labels]
         with newton_keys(self.scenario.solver):
             if self.scenario.engine == "reference":
                 return self._run_reference(labels, profiles, models)
             engine = batched_engine(
-                self.scenario, self.batch_size, self.record, profiles[0], models
+                self.scenario, self.batch_size, self.record, profiles[0], models, per_block
             )
             return engine.run(labels, profiles)
 
@@ -392,7 +389,11 @@ def run_shared(items, progress: bool = True) -> list[pd.DataFrame]:
     once (``BatchedEngine(per_block=True)``). A study's numbers are the same whichever
     studies share its batches, or none (a study alone runs the same way). Studies that
     record realisations fill batches of their own (the engine records by realisation
-    index). Returns each study's summary table."""
+    index). Studies with uncertain inputs (a model per realisation) run by
+    :func:`run_study`. Returns each study's summary table."""
+    for scenario, run_dir, _ in items:
+        if scenario.uncertain:
+            raise ValueError(f"{run_dir}: a study with uncertain inputs runs by run_study")
     from tmem.solve.batched import BatchOutput
 
     started = [(scenario, *start_study(scenario, run_dir, point))
@@ -414,15 +415,13 @@ def run_shared(items, progress: bool = True) -> list[pd.DataFrame]:
                 for s, runner, _, _, realisations in batch:
                     own = s.profiles(runner.seed, realisations)
                     n, pad = len(realisations), -len(realisations) % s.solver.lanes
-                    table = runner.parameters(realisations)
-                    lane = [s.model] * n if table is None else lane_models(s, table, n)
                     labels += [*realisations, *[realisations[-1]] * pad]
                     profiles += [*own, *[own[-1]] * pad]
-                    models += [*lane, *[lane[-1]] * pad]
+                    models += [s.model] * (n + pad)
                     parts.append(n + pad)
                 s, runner = batch[0][:2]
                 engine = BatchRunner(s, batch_size=capacity[_shape(s)], seed=runner.seed)
-                out = engine.run_profiles(labels, profiles, models)
+                out = engine.run_profiles(labels, profiles, models, per_block=True)
                 start = 0
                 for (_, runner, store, k, realisations), size in zip(batch, parts):
                     n = len(realisations)

@@ -1,4 +1,5 @@
-"""Uncertain inputs (issue 39, item 4a): the total expectation over an uncertain subgrade.
+"""Uncertain inputs (issue 39, items 4a-b): total expectation and total probability over
+an uncertain subgrade.
 
 A plain study whose subgrade modulus ``track.subgrade.k`` (k3) is uniform over its Sobol
 range (conf/study/sobol.yaml, 20-100 MN/m^2) against the Gauss-Legendre average of
@@ -10,10 +11,15 @@ component of its own, SPEC 10): for each metric ``y``,
 
 and, realisation by realisation, ``d_i = y_i(k3_i) - sum_j (w_j / 2) y_i(k3_j)`` has mean
 zero (up to the quadrature's error), a paired comparison far sharper than the two means'
-intervals. The points run as a campaign in this process into ``runs/`` beside this file
-(not in git; resumable: rerun the command), then ``expectation.csv`` is written here.
+intervals. ``--part rare`` (item 4b): a rare-event run (subset simulation) of
+``P(subgrade_stress_max > T)`` with the same uncertain k3 against the total probability
+``sum_j (w_j / 2) P(. | k3_j)`` of conditional rare-event runs at the nodes. The points
+run as a campaign in this process into ``runs/`` beside this file (not in git;
+resumable: rerun the command), then ``expectation.csv`` (``probability.csv``) is
+written here.
 
     python experiments/uncertain/run.py                      # 512 realisations a point
+    python experiments/uncertain/run.py --part rare          # 4b: six rare-event runs
     python experiments/uncertain/run.py --runs /tmp/u/runs --out /tmp/u \\
         n_realisations=8 simulation.travel=5                  # a look
 """
@@ -29,6 +35,7 @@ from scipy import stats
 
 from tmem.metrics import HEADLINE
 from tmem.studies.campaign import Campaign, Points, run
+from tmem.studies.rare_event import BOUND
 
 HERE = Path(__file__).resolve().parent
 KEY = "track.subgrade.k"
@@ -40,6 +47,14 @@ METRICS = ("rail_displacement_max", "slab_displacement_max", "base_displacement_
            "contact_force_max", "contact_force_min", "unloading_rate", "carbody_acc_max",
            "carbody_acc_rms", "pad_force_max", "mortar_stress_max", "subgrade_stress_max",
            "sperling_wz")  # fmt: skip
+
+
+#: The rare event of item 4b: the subgrade stress beyond T (N/m^2; the 99.8 % quantile of
+#: the uncertain study's 512 passages is 20.9 kPa), N passages a level; at a node the
+#: levels stop at RARE_LEVELS (a soft subgrade's probability, far below, is then bounded).
+THRESHOLD = 21e3
+RARE_N = 300
+RARE_LEVELS = 4
 
 
 def quadrature() -> tuple[np.ndarray, np.ndarray]:
@@ -54,6 +69,44 @@ def campaign(n: int) -> Campaign:
     points = {"uncertain": (f"+uncertain.{KEY}.uniform=[{LOW:g},{HIGH:g}]",)}
     points |= {f"node_{j}": (f"{KEY}={k:.17g}",) for j, k in enumerate(nodes)}
     return Campaign(points, (f"n_realisations={n}", "record=[]", "frames=0"), reports=False)
+
+
+def rare_campaign() -> Campaign:
+    """The uncertain rare-event point and one conditional point per node."""
+    nodes, _ = quadrature()
+    common = ("+study=rare_event", "rare_event.metric=subgrade_stress_max",
+              f"rare_event.threshold={THRESHOLD:g}", f"rare_event.n_per_level={RARE_N}",
+              "record=[]", "frames=0")  # fmt: skip
+    points = {"rare_uncertain": (f"+uncertain.{KEY}.uniform=[{LOW:g},{HIGH:g}]",)}
+    points |= {f"rare_node_{j}": (f"{KEY}={k:.17g}", f"rare_event.max_levels={RARE_LEVELS}")
+               for j, k in enumerate(nodes)}  # fmt: skip
+    return Campaign(points, common, reports=False)
+
+
+def total_probability(points: Points) -> pd.DataFrame:
+    """The uncertain run's answer against the quadrature of the conditional runs': each
+    node's answer (an estimate, or an upper bound where its levels ended first), and the
+    total with its interval (the nodes' CoVs combined as if independent; a bound enters
+    at its upper value, with no spread)."""
+    _, weights = quadrature()
+    rows = []
+    for name, result in points.results.items():
+        a = result.answer
+        rows.append({"point": name, "state": a.state, "probability": a.probability,
+                     "ci_low": a.ci_low, "ci_high": a.ci_high, "cov": a.cov,
+                     "evaluations": a.evaluations})  # fmt: skip
+    nodes = pd.DataFrame(rows[1:])
+    bound = (nodes["state"] == BOUND).to_numpy()
+    p = np.where(bound, nodes["ci_high"], nodes["probability"])
+    total = float(np.sum(weights * p))
+    sd = float(np.sqrt(np.sum(np.where(bound, 0.0, weights * p * nodes["cov"]) ** 2)))
+    h = stats.norm.ppf(0.5 + CONFIDENCE / 2) * sd
+    rows.append({"point": "total_of_nodes", "state": "quadrature", "probability": total,
+                 "ci_low": max(total - h, 0.0), "ci_high": total + h, "cov": sd / total,
+                 "evaluations": int(nodes["evaluations"].sum())})  # fmt: skip
+    out = pd.DataFrame(rows)
+    out["weight"] = [np.nan, *weights, np.nan]
+    return out
 
 
 def interval(x: np.ndarray) -> tuple[float, float, float]:
@@ -108,5 +161,12 @@ if __name__ == "__main__":
     parser.add_argument("--runs", type=Path, default=HERE / "runs", help="the points' runs")
     parser.add_argument("--out", type=Path, default=HERE, help="where the results go")
     parser.add_argument("--n", type=int, default=512, help="realisations per point")
+    parser.add_argument("--part", choices=("expectation", "rare"), default="expectation")
     args, extra = parser.parse_known_args()
-    analyse(run(campaign(args.n), args.runs, extra), args.out)
+    if args.part == "rare":
+        t = total_probability(run(rare_campaign(), args.runs, extra))
+        args.out.mkdir(parents=True, exist_ok=True)
+        t.to_csv(args.out / "probability.csv", index=False)
+        print(t.to_string(index=False, float_format=lambda x: f"{x:.4g}"))
+    else:
+        analyse(run(campaign(args.n), args.runs, extra), args.out)

@@ -50,6 +50,7 @@ from tmem.errors import ConfigError, TmemError  # noqa: E402
 from tmem.metrics import metric_names  # noqa: E402
 from tmem.report import figure_grid, save_figure, write_text  # noqa: E402
 from tmem.scenario import Outputs, Scenario, Statistics  # noqa: E402
+from tmem.stats import reduction_rate  # noqa: E402
 from tmem.store import Store, atomic_write, read_config, remove_temporaries  # noqa: E402
 from tmem.studies import plain  # noqa: E402
 from tmem.studies.sweep import job_dirs, write_table  # noqa: E402
@@ -172,8 +173,8 @@ def replicates(rows: dict, d: Design) -> pd.DataFrame:
         out = pd.DataFrame({"replicate": np.arange(len(r)), "sample": sample})
         for name in d.outputs:
             if name == "wheel_load_reduction_rate":
-                high, low = (r[f"contact_force_{e}"].to_numpy() for e in ("max", "min"))
-                out[name] = (high - low) / (high + low)
+                high, low = (r[f"contact_force_{e}"].to_numpy()[:, None] for e in ("max", "min"))
+                out[name] = reduction_rate(high, low)  # Eq. 7.1 of each passage alone
             else:
                 out[name] = r[name].to_numpy()
         frames.append(out)

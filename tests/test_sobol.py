@@ -21,6 +21,8 @@ from tmem.studies.sobol import (
 )
 
 SOBOL = ["+study=sobol"]
+#: A factor with a law, not a range: the primary suspension normal (CoV 0.2).
+KP_LAW = "+sensitivity.parameters={vehicle.kp:{normal:{mean:1.04e6,sd:2.08e5}}}"
 
 
 def test_indices_match_closed_form_of_an_interacting_function():
@@ -186,7 +188,8 @@ def test_samples_share_engine_batches_with_the_numbers_each_has_alone(tmp_path):
     metric (the matrices are summed from the supports' parts: seen 1e-11)."""
     from tmem.studies.campaign import Campaign, run
 
-    common = (*SOBOL, *TINY, "n_realisations=4", "solver.batch_size=8", "sensitivity.n_base=2")
+    common = (*SOBOL, *TINY, "n_realisations=4", "solver.batch_size=8", "sensitivity.n_base=2",
+              KP_LAW)  # a half car's value too: each block holds its own vehicle  # fmt: skip
     points = {str(j): (f"{SAMPLE_KEY}={j}",) for j in range(3)}
     together = run(Campaign(points, common, reports=False), tmp_path / "a", progress=False)
     assert together.table["n"].tolist() == [4, 4, 4]
@@ -203,3 +206,25 @@ def test_samples_share_engine_batches_with_the_numbers_each_has_alone(tmp_path):
             assert ours[key].iloc[i] == pytest.approx(value, rel=1e-9, abs=1e-300), (i, key)
     # The samples' parameters differ: sharing a batch did not give them one model.
     assert rows["rail_displacement_max"].iloc[0] != ours["rail_displacement_max"].iloc[0]
+
+
+def test_a_factor_with_a_law_is_drawn_from_it():
+    """A factor given a law (``uncertain:``'s) is drawn from it by its inverse CDF: over
+    a design of N (D + 2) = 8,192 samples the lognormal pad stiffness has the law's
+    median and CoV and the normal primary suspension its mean and sd (a scrambled Sobol
+    sequence: errors ~1e-3, so 1 %). A range becomes a law through null (Hydra merges a
+    mapping into a list no other way)."""
+    laws = (
+        "sensitivity.parameters={track.pad.k:null}",
+        "sensitivity.parameters={track.pad.k:{lognormal:{median:60e6,cov:0.3}}}",
+        KP_LAW,
+    )
+    d = design(tmem.load_config([*SOBOL, *laws, "sensitivity.n_base=1024"]))
+    x = pd.DataFrame(d.samples(), columns=list(d.keys))
+    assert x["track.pad.k"].median() == pytest.approx(60e6, rel=1e-2)
+    assert x["track.pad.k"].std() / x["track.pad.k"].mean() == pytest.approx(0.3, rel=1e-2)
+    assert x["vehicle.kp"].mean() == pytest.approx(1.04e6, rel=1e-3)
+    assert x["vehicle.kp"].std() == pytest.approx(2.08e5, rel=1e-2)
+    assert x["track.subgrade.k"].between(20e6, 100e6).all()  # a range: uniform over it
+    with pytest.raises(ConfigError, match=r"sensitivity\.parameters\.vehicle\.kp\.normal"):
+        design(tmem.load_config([*SOBOL, KP_LAW.replace("2.08e5", "-1")]))

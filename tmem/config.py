@@ -267,10 +267,11 @@ class StatisticsConfig:
 @dataclass
 class SensitivityConfig:
     """A Sobol sensitivity study (:mod:`tmem.studies.sobol`): ``parameters`` maps config keys to
-    ``[low, high]`` (null: not varied); ``outputs`` are the metrics analysed; ``sample``
-    is the design row a job runs; ``irregularity``: the profiles are a factor too."""
+    ``[low, high]`` (uniform) or a law as ``uncertain:`` states one (null: not varied);
+    ``outputs`` are the metrics analysed; ``sample`` is the design row a job runs;
+    ``irregularity``: the profiles are a factor too."""
 
-    parameters: dict[str, list[float] | None] = MISSING
+    parameters: dict[str, Any] = MISSING
     outputs: list[str] = MISSING
     n_base: int = MISSING
     sample: int = MISSING

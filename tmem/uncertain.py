@@ -76,12 +76,18 @@ def parse(mapping: dict) -> tuple[Uncertain, ...]:
             raise ConfigError(
                 name, law, f"not a per-realisation key; one of {', '.join(PER_LANE_KEYS)}"
             )
-        if not isinstance(law, dict) or len(law) != 1 or next(iter(law)) not in LAWS:
-            choices = "; ".join(f"{k}: {v}" for k, v in LAWS.items())
-            raise ConfigError(name, law, f"needs one law: {choices}")
-        ((kind, given),) = law.items()
-        out.append(Uncertain(key, kind, _values(f"{name}.{kind}", kind, given, key)))
+        out.append(law_of(name, key, law))
     return tuple(out)
+
+
+def law_of(name: str, key: str, law) -> Uncertain:
+    """The law ``law`` (``{uniform: [low, high]}``, ...) of config key ``key``, checked
+    (within the key's range, a positive spread); errors name ``name``."""
+    if not isinstance(law, dict) or len(law) != 1 or next(iter(law)) not in LAWS:
+        choices = "; ".join(f"{k}: {v}" for k, v in LAWS.items())
+        raise ConfigError(name, law, f"needs one law: {choices}")
+    ((kind, given),) = law.items()
+    return Uncertain(key, kind, _values(f"{name}.{kind}", kind, given, key))
 
 
 def _leaves(node: dict, prefix: str):

@@ -4,7 +4,9 @@ parameters: the design, the indices, the study kind.
 A sensitivity study is a sweep over ``sensitivity.sample = 0 .. N (D + 2) - 1``: sample
 ``j`` is row ``j`` of the Saltelli design (SALib's scrambled Sobol sequence, seeded by the
 study's ``seed``) of ``D`` parameters (``sensitivity.parameters``: config key ->
-``[low, high]``, uniform; a key set to null is not varied) with ``N =
+``[low, high]``, uniform, or one law of ``uncertain:``'s, e.g. ``{lognormal: {median,
+cov}}``, its design coordinate in [0, 1) mapped by the law's inverse CDF; a key set to
+null is not varied) with ``N =
 sensitivity.n_base`` base samples, and it runs ``n_realisations`` realisations at those
 parameter values. :func:`apply` writes the sample's values into the config before the
 scenario is built (the sample wins over any other value of those keys: :func:`scenario`).
@@ -55,6 +57,7 @@ from tmem.store import Store, atomic_write, read_config, remove_temporaries  # n
 from tmem.studies import plain  # noqa: E402
 from tmem.studies.sweep import job_dirs, write_table  # noqa: E402
 from tmem.study import run_shared, write_outputs  # noqa: E402
+from tmem.uncertain import Uncertain, law_of  # noqa: E402
 
 #: The swept coordinate of a sensitivity study.
 SAMPLE_KEY = "sensitivity.sample"
@@ -67,9 +70,12 @@ PROFILE_SETS = 2**30
 
 @dataclass(frozen=True)
 class Design:
-    """A Saltelli design: ``keys`` (config keys), their uniform ``bounds`` (SI), ``n_base``
-    base samples, scrambled under ``seed``; ``n_base (D + 2)`` samples in all; the
-    ``outputs`` (metrics, ``sensitivity.outputs``) whose indices the study reports."""
+    """A Saltelli design: ``keys`` (config keys), the ``bounds`` of their design
+    coordinates (SI: a uniform key's; [0, 1] for a key with a law), ``n_base`` base
+    samples, scrambled under ``seed``; ``n_base (D + 2)`` samples in all; the ``outputs``
+    (metrics, ``sensitivity.outputs``) whose indices the study reports; ``laws``: per key
+    its :class:`~tmem.uncertain.Uncertain` law, or None where it is uniform over its
+    bounds (empty: all uniform)."""
 
     keys: tuple[str, ...]
     bounds: tuple[tuple[float, float], ...]
@@ -77,6 +83,7 @@ class Design:
     seed: int
     outputs: tuple[str, ...] = ()
     irregularity: bool = False
+    laws: tuple[Uncertain | None, ...] = ()
 
     @property
     def factors(self) -> tuple[str, ...]:
@@ -97,8 +104,21 @@ class Design:
         """The design, ``[n_samples, D]`` (SI): the same for every job of the study."""
         from SALib.sample import sobol
 
-        return sobol.sample(
+        out = sobol.sample(
             self.problem, self.n_base, calc_second_order=False, scramble=True, seed=self.seed
+        )
+        for k, law in enumerate(self.laws):
+            if law is not None:
+                out[:, k] = law.distribution.ppf(out[:, k])
+        return out
+
+    def text(self, k: int) -> str:
+        """Factor ``k``'s law in one phrase (for reports)."""
+        law = self.laws[k] if self.laws else None
+        return (
+            law.text()
+            if law
+            else f"{self.keys[k]} uniform ({self.bounds[k][0]:.4g}, {self.bounds[k][1]:.4g})"
         )
 
 
@@ -114,20 +134,27 @@ def design(cfg: DictConfig) -> Design | None:
     params = {k: v for k, v in OmegaConf.to_container(sens.parameters).items() if v is not None}
     if not params:
         raise ConfigError("sensitivity.parameters", params, "needs at least one key: [low, high]")
-    bounds = []
+    bounds, laws = [], []
     for key, bound in params.items():
         where = f"sensitivity.parameters.{key}"
         value = OmegaConf.select(cfg, key, default=None)
         if key.startswith(("sensitivity", "hydra")) or not isinstance(value, float):
             raise ConfigError(where, bound, "the key must name a real number of the config")
+        if isinstance(bound, dict):
+            laws.append(law_of(where, key, bound))
+            bounds.append((0.0, 1.0))
+            continue
         if not (isinstance(bound, list) and len(bound) == 2 and bound[0] < bound[1]):
-            raise ConfigError(where, bound, "must be [low, high] with low < high")
+            raise ConfigError(where, bound, "must be [low, high] with low < high, or a law")
         bounds.append((float(bound[0]), float(bound[1])))
+        laws.append(None)
     outputs = tuple(sens.outputs)
     if not outputs or len(set(outputs)) < len(outputs):
         raise ConfigError("sensitivity.outputs", list(outputs), "must name metrics, each once")
     irregularity = bool(sens.irregularity)
-    out = Design(tuple(params), tuple(bounds), int(n_base), int(cfg.seed), outputs, irregularity)
+    laws = tuple(laws) if any(laws) else ()
+    out = Design(tuple(params), tuple(bounds), int(n_base), int(cfg.seed), outputs, irregularity,
+                 laws)  # fmt: skip
     if not 0 <= sens.sample < out.n_samples:
         d = len(out.factors)
         raise ConfigError(
@@ -375,13 +402,13 @@ def write_report(sweep_dir, design, per_sample: pd.DataFrame, idx: pd.DataFrame,
         what = (f"each the mean over {r} realisations with common random numbers (the same "
                 "profiles at every sample)")  # fmt: skip
     out = ["# tmem sensitivity report", "",
-           f"Sobol indices of {len(keys)} factors (uniform over the bounds below) from "
+           f"Sobol indices of {len(keys)} factors (each drawn from its law below) from "
            f"{design.n_samples} samples (N = {design.n_base} base samples of the Saltelli "
            f"design, seed {design.seed}), {what}. S1: first-order index; ST: total index; "
            f"[{level} bootstrap interval].", "",
-           "| factor | low | high |", "|---|---|---|"]  # fmt: skip
-    out += [f"| `{k}` | {lo:.4g} | {hi:.4g} |" for k, (lo, hi) in zip(design.keys, design.bounds)]
-    out += [f"| `{IRREGULARITY}` | the profiles | |"] * design.irregularity
+           "| factor | law (SI) |", "|---|---|"]  # fmt: skip
+    out += [f"| `{k}` | {design.text(j)} |" for j, k in enumerate(design.keys)]
+    out += [f"| `{IRREGULARITY}` | the profiles |"] * design.irregularity
     for name in outputs:
         rows = idx[idx["output"] == name].sort_values("ST", ascending=False)
         out += ["", f"## {name}", "", "| factor | S1 | ST |", "|---|---|---|"]

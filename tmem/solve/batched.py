@@ -628,8 +628,13 @@ class BatchedEngine:
         """The per-step arrays of the plan that the kernel reads (steps 1..n_steps):
         ``step_phase`` q, ``step_xs`` the ground position of the wheels of ``r = 0`` (m),
         ``step_ramp`` the irregularity ramp weight, ``step_record`` the step's index among
-        the recorded steps and ``step_frame`` among the frames (-1 where none)."""
+        the recorded steps and ``step_frame`` among the frames (-1 where none); and the
+        Newmark factors of the time step, ``newmark``: with ``u`` the new deviation,
+        ``a = a0 u - p_old`` and ``v = a1 u - s_old``, hence ``p = cp u - a2 s_old - p_old``
+        (``cp = 2 a0 + a1 a2``, ``a2 = 1 / (beta dt)``) and ``s = 2 a1 u - s_old``."""
         plan = self.plan
+        a2 = 1.0 / (NEWMARK_BETA * plan.dt)
+        cp = 2.0 * plan.a0 + plan.a1 / (NEWMARK_BETA * plan.dt)
         steps = np.arange(1, plan.n_steps + 1)
         t = plan.time(steps)
         recorded = plan.recorded(steps)
@@ -642,7 +647,9 @@ class BatchedEngine:
             "step_ramp": np.asarray(plan.ramp_weight(t), dtype=np.float64),
             "step_record": record.astype(np.int32),
             "step_frame": np.where(recorded, frame_of[np.maximum(record, 0)], -1).astype(np.int32),
-        }
+            "newmark": np.array([plan.a1, a2, cp], dtype=np.float32 if self.precision == "f32"
+                                else np.float64),
+        }  # fmt: skip
 
     def close(self) -> None:
         """Free the engine's fields (it cannot run after this)."""
@@ -784,6 +791,7 @@ class BatchedEngine:
         lead = ti.static(self.lead)
         q_prev = self.step_phase[ti.max(prev, 1) - 1]
         rec_prev = self.step_record[ti.max(prev, 1) - 1] >= 0
+        newmark = self.newmark_factors()
         # 1. right-hand side and forward substitution (L y = rhs), row by row. Beyond the
         # ends the state is zero and so are the band's values: those terms add 0 * 0.
         for g in range(-lead, groups):
@@ -791,7 +799,7 @@ class BatchedEngine:
                 # A loop, not unrolled: the update is the same for every DOF type, and
                 # unrolled it made the per-type kernel compile a third longer.
                 for d in range(P):
-                    self.update_track(b, q_prev, rec_prev, (g + lead) * P + d)
+                    self.update_track(b, q_prev, rec_prev, (g + lead) * P + d, newmark)
             if g >= 0:
                 for d in ti.static(range(P)):
                     i = g * P + d
@@ -959,16 +967,19 @@ class BatchedEngine:
         return zn
 
     @ti.func
-    def update_track(self, b, q, rec, i):
+    def newmark_factors(self):
+        """``(a1, a2, cp)`` of the plan's time step (:meth:`_newmark`): values of a field,
+        not constants of the kernels, so that one compiled engine serves every speed."""
+        return ti.Vector([self.newmark[0], self.newmark[1], self.newmark[2]])
+
+    @ti.func
+    def update_track(self, b, q, rec, i, newmark):
         """Newmark's predictors of row ``i`` of block ``b`` after a step to phase ``q``,
         from its deviation; the row's layer's least deflection if the step is recorded
         (``rec``). Returns the deviation. Done when the next step's forward pass reaches
-        the row (or by :meth:`_finish`), so the state is read once per step, not twice."""
-        a1 = ti.static(self.plan.a1)
-        a2 = ti.static(1.0 / (NEWMARK_BETA * self.plan.dt))
-        # With u the new deviation: a = a0 u - p_old, v = a1 u - s_old, hence
-        # p = (2 a0 + a1 a2) u - a2 s_old - p_old and s = 2 a1 u - s_old.
-        cp = ti.static(2.0 * self.plan.a0 + self.plan.a1 / (NEWMARK_BETA * self.plan.dt))
+        the row (or by :meth:`_finish`), so the state is read once per step, not twice.
+        ``newmark``: :meth:`newmark_factors`."""
+        a1, a2, cp = newmark[0], newmark[1], newmark[2]
         zn = self.deviation(b, q, i)
         s_old = self.s_pred[b, i]
         self.p_pred[b, i] = cp * zn - a2 * s_old - self.p_pred[b, i]
@@ -1013,9 +1024,8 @@ class BatchedEngine:
     @ti.func
     def newmark_vehicle(self, b):
         """The vehicle's ``u = Z*_U - Y_U F``, velocity and predictors for block ``b``."""
-        a1 = ti.static(self.plan.a1)
-        a2 = ti.static(1.0 / (NEWMARK_BETA * self.plan.dt))
-        cp = ti.static(2.0 * self.plan.a0 + self.plan.a1 / (NEWMARK_BETA * self.plan.dt))
+        newmark = self.newmark_factors()
+        a1, a2, cp = newmark[0], newmark[1], newmark[2]
         for k in range(self.nu):
             zn = self.z_star_veh[b, k]
             for j in ti.static(range(self.nw)):
@@ -1136,9 +1146,10 @@ class BatchedEngine:
         time grows faster than its code, it would cost seconds more per engine)."""
         last = ti.static(self.plan.n_steps)
         q, rec = self.step_phase[last - 1], self.step_record[last - 1] >= 0
+        newmark = self.newmark_factors()
         for b in range(n_blocks):
             for i in range(self.n):  # in order: the rows share the layers' minima
-                self.u[b, i] = self.update_track(b, q, rec, i)
+                self.u[b, i] = self.update_track(b, q, rec, i, newmark)
             if rec:
                 self.reduce_loads(b, q)
 

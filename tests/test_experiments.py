@@ -191,3 +191,25 @@ def test_rare_event_campaigns_run_and_tabulate(tmp_path, experiment, overrides):
     assert (tmp_path / "results.md").read_text().startswith("# ")
     if experiment == "mixture":  # the subset run's chains: a row per level after the first
         assert len(pd.read_csv(tmp_path / "chains.csv")) >= 1
+
+
+def test_uncertain_findings_commands_run(tmp_path):
+    """experiments/uncertain/findings.py's means and Sobol parts on the tests' window: every
+    case at both speeds, and the design of the six values and the irregularity at three
+    speeds (N = 2, four realisations a sample), tabulated."""
+    script = str(ROOT / "experiments/uncertain/findings.py")
+    where = ["--runs", str(tmp_path / "runs"), "--out", str(tmp_path)]
+    for part, extra in (("means", ["--n", "4"]), ("sobol", ["sensitivity.n_base=2",
+                                                            "n_realisations=4"])):  # fmt: skip
+        command = [sys.executable, script, "--part", part, *where, *extra, *TINY]
+        proc = subprocess.run(command, capture_output=True, text=True, timeout=1800)
+        assert proc.returncode == 0, proc.stderr
+    means = pd.read_csv(tmp_path / "means.csv")
+    assert len(means) == 2 * 6 * 7 and (means["n"] == 4).all()
+    nominal = means[means["case"] == "nominal"]
+    assert np.allclose(nominal["variance_ratio"].dropna(), 1.0)
+    sobol = pd.read_csv(tmp_path / "sobol.csv")
+    assert len(sobol) == 3 * 2 * 7 and set(sobol["speed_kmh"]) == {200, 300, 400}
+    assert set(sobol["parameter"]) == {"track.subgrade.k", "track.pad.k", "vehicle.kp",
+                                       "vehicle.cp", "vehicle.ks", "vehicle.cs",
+                                       "irregularity"}  # fmt: skip

@@ -79,12 +79,13 @@ def band_from_sparse(A, bw: int = BW) -> np.ndarray:
 
 
 def band_matvec(band: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """``A @ x`` for a band matrix (numpy, for checks)."""
-    n, width = band.shape
+    """``A @ x`` for band matrices ``[..., n, WIDTH]`` (numpy; each row's sum in the same
+    order whatever the leading axes)."""
+    n, width = band.shape[-2:]
     bw = width // 2
     xp = np.concatenate([np.zeros(bw), x, np.zeros(bw)])
     idx = np.arange(n)[:, None] + np.arange(width)[None, :]
-    return np.sum(band * xp[idx], axis=1)
+    return np.sum(band * xp[idx], axis=-1)
 
 
 @ti.kernel
@@ -103,12 +104,15 @@ def _banded_lu_kernel(a: ti.types.ndarray(dtype=ti.f64, ndim=3)):
             a[q, i, BW] = 1.0 / a[q, i, BW]
 
 
-def banded_lu(bands: np.ndarray) -> np.ndarray:
+def banded_lu(bands: np.ndarray, overwrite: bool = False) -> np.ndarray:
     """LU factors (Doolittle, no pivoting) of band matrices ``[nq, n, WIDTH]``, in place
-    of a copy: unit-lower multipliers left of the diagonal, ``U`` right of it and the
-    inverse pivot on it. Raises if a pivot is not safely nonzero."""
-    out = np.ascontiguousarray(bands, dtype=np.float64).copy()
-    scale = np.abs(out).max(axis=(1, 2))
+    of a copy (``overwrite``: of ``bands`` themselves, C-contiguous float64): unit-lower
+    multipliers left of the diagonal, ``U`` right of it and the inverse pivot on it.
+    Raises if a pivot is not safely nonzero."""
+    if overwrite and not (bands.dtype == np.float64 and bands.flags.c_contiguous):
+        raise ValueError("overwrite needs C-contiguous float64 bands")
+    out = bands if overwrite else np.ascontiguousarray(bands, dtype=np.float64).copy()
+    scale = np.maximum(out.max(axis=(1, 2)), -out.min(axis=(1, 2)))  # no |bands| copy
     _banded_lu_kernel(out)
     piv = 1.0 / out[:, :, BW]
     if not np.all(np.isfinite(piv)) or np.min(np.abs(piv) / scale[:, None]) < 1e-13:

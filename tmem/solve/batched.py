@@ -382,10 +382,11 @@ class BatchedEngine:
         """:meth:`_track_matrices` of each of ``models`` from the lanes' shared ``parts``
         (to round-off those of each model's own assembly, which a shared engine keeps
         bit for bit): every lane's factorisations in one kernel call, and its solves."""
-        bands = [parts.bands(support_values(m.track.params)) for m in models]
         phases = self.plan.n_phases
-        lu = banded_lu(np.concatenate([A for A, _, _ in bands]))
-        lu = lu.reshape(len(models), phases, *parts.M.shape)
+        lu = np.empty((len(models), phases, *parts.M.shape))  # each lane's A_q, then its LU
+        bands = [parts.bands(support_values(m.track.params), damping=self.per_block, out=A)
+                 for m, A in zip(models, lu)]  # fmt: skip
+        banded_lu(lu.reshape(-1, *parts.M.shape), overwrite=True)
         out = [{"lu": f, "m": parts.M, "dK": dK} for f, (_, _, dK) in zip(lu, bands)]
         if self.per_block:  # a block reads its model's C_q as a shared batch reads its own
             for lane, (_, C, _) in zip(out, bands):
@@ -424,7 +425,7 @@ class BatchedEngine:
         # round-off behind as a spurious load.
         Z0, F0 = static_equilibrium(model)
         bf0 = model.B @ F0
-        host["g_track"] = np.stack([bf0[:n] + band_matvec(d, Z0[:n]) for d in dK])
+        host["g_track"] = bf0[:n] + band_matvec(np.asarray(dK), Z0[:n])
         host["z0_track"] = Z0[:n]
         layer = np.full(n, -1)
         for i in range(len(LAYERS)):

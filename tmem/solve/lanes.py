@@ -63,6 +63,11 @@ class SupportParts:
                     blocks = np.zeros((track.n_elements, 12, 12))
                     blocks[e] = pad
                     out[j, q] = self._band(blocks)
+        # The parts of A_q = K_q + a0 M + a1 C_q, and of K_0 - K_q (the pads' alone).
+        self.A_beams = self.K_beams + plan.a0 * self.M + plan.a1 * self.C_beams
+        self.A_j = self.K_j + plan.a1 * self.C_j
+        self.A_pads = self.K_pads + plan.a1 * self.C_pads
+        self.dK_pads = self.K_pads[:, :1] - self.K_pads
 
     def uniform(self, k: float, c: float) -> Track:
         """The track with every support ``Support(k, c)``."""
@@ -84,16 +89,20 @@ class SupportParts:
         return {"beams": self.C_beams, "pads": self.C_j[pad][None] + self.C_pads[1],
                 "mortar": self.C_j[mortar], "subgrade": self.C_j[subgrade]}  # fmt: skip
 
-    def bands(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(A, C, K_0 - K_q)`` ``[phases, n, WIDTH]`` of one lane of values ``theta``."""
-        plan = self.plan
+    def bands(self, theta: np.ndarray, damping: bool = True, out: np.ndarray | None = None):
+        """``(A, C, K_0 - K_q)`` ``[phases, n, WIDTH]`` of one lane of values ``theta``
+        (``damping`` False: ``C`` None; ``A`` into ``out`` if given, C-contiguous), each
+        from its parts in one pass over the phases (the pads' parts' product, then the
+        phase-free sum)."""
         pads = theta[:2]
-        C = (self.C_beams + np.tensordot(theta, self.C_j, 1))[None] + np.tensordot(
-            pads, self.C_pads, 1
-        )
-        K_pads = np.tensordot(pads, self.K_pads, 1)
-        K = (self.K_beams + np.tensordot(theta, self.K_j, 1))[None] + K_pads
-        return K + plan.a0 * self.M + plan.a1 * C, C, K_pads[:1] - K_pads
+        A = np.empty(self.A_pads.shape[1:]) if out is None else out
+        np.dot(pads, self.A_pads.reshape(2, -1), out=A.reshape(-1))
+        A += self.A_beams + np.tensordot(theta, self.A_j, 1)
+        C = None
+        if damping:
+            C = np.tensordot(pads, self.C_pads, 1)
+            C += self.C_beams + np.tensordot(theta, self.C_j, 1)
+        return A, C, np.tensordot(pads, self.dK_pads, 1)
 
 
 @ti.kernel

@@ -73,6 +73,9 @@ CASES = [
     (["rare_event.p0=0.2"], "rare_event.p0=0.2", "add +study=rare_event"),
     (["sensitivity.n_base=4"], "sensitivity.n_base=4", "add +study=sobol"),
     (["n_realisations=1000000000"], "n_realisations=1000000000", "GiB of memory: at most"),
+    # A Sobol range replaced by a law without null first: Hydra cannot merge them.
+    (["+study=sobol", "sensitivity.parameters={track.pad.k:{lognormal:{median:6e7,cov:0.3}}}"],
+     "sensitivity.parameters", "only after it is set to null"),
     # Uncertain inputs: a per-lane key, one law, its values in the key's range, a spread.
     (["+uncertain.track.subgrade.kk.uniform=[1,2]"], "uncertain.track.subgrade.kk",
      "not a per-realisation key; one of track.pad.k"),

@@ -19,7 +19,7 @@ from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.errors import HydraException
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
-from omegaconf.errors import OmegaConfBaseException
+from omegaconf.errors import ConfigTypeError, OmegaConfBaseException
 
 import tmem
 from tmem import studies
@@ -94,6 +94,10 @@ def refuse(err: Exception) -> int:
     else:
         text = one_line(err)
         text += valid_keys(text)
+        if isinstance(err.__cause__, ConfigTypeError):  # a mapping merged into a list
+            text += ("; a key holding a list takes a mapping (or the reverse) only after "
+                     "it is set to null, e.g. sensitivity.parameters={track.pad.k:null} "
+                     "before a law for track.pad.k")  # fmt: skip
     print(f"tmem: error: {text}", file=sys.stderr)
     return 2
 

@@ -194,13 +194,16 @@ def test_rare_event_campaigns_run_and_tabulate(tmp_path, experiment, overrides):
 
 
 def test_uncertain_findings_commands_run(tmp_path):
-    """experiments/uncertain/findings.py's means and Sobol parts on the tests' window: every
-    case at both speeds, and the design of the six values and the irregularity at three
-    speeds (N = 2, four realisations a sample), tabulated."""
+    """experiments/uncertain/findings.py's means, Sobol and alone parts on the tests'
+    window: every case at both speeds, the design of the six values and the irregularity
+    at three speeds (N = 2, four realisations a sample), and a subset run of each input
+    alone (20 passages a level, the limit 0.95 where the rate is high), tabulated."""
     script = str(ROOT / "experiments/uncertain/findings.py")
     where = ["--runs", str(tmp_path / "runs"), "--out", str(tmp_path)]
-    for part, extra in (("means", ["--n", "4"]), ("sobol", ["sensitivity.n_base=2",
-                                                            "n_realisations=4"])):  # fmt: skip
+    subset = ["rare_event.n_per_level=20", "rare_event.max_levels=2", "rare_event.threshold=0.95"]
+    for part, extra in (("means", ["--n", "4"]),
+                        ("sobol", ["sensitivity.n_base=2", "n_realisations=4"]),
+                        ("alone", ["--quiet", *subset])):  # fmt: skip
         command = [sys.executable, script, "--part", part, *where, *extra, *TINY]
         proc = subprocess.run(command, capture_output=True, text=True, timeout=1800)
         assert proc.returncode == 0, proc.stderr
@@ -213,3 +216,6 @@ def test_uncertain_findings_commands_run(tmp_path):
     assert set(sobol["parameter"]) == {"track.subgrade.k", "track.pad.k", "vehicle.kp",
                                        "vehicle.cp", "vehicle.ks", "vehicle.cs",
                                        "irregularity"}  # fmt: skip
+    alone = pd.read_csv(tmp_path / "alone.csv")
+    assert alone["case"].tolist() == ["subgrade", "pad", "primary", "secondary"]
+    assert ((alone["ci_low"] <= alone["P"]) & (alone["P"] <= alone["ci_high"])).all()

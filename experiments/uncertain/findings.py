@@ -16,11 +16,14 @@ km/h: a Saltelli design per speed, each sample's realisations replicates of the 
 ``--part speed``: the permissible speed at P(unloading rate > 0.6) = 1e-6 per 20 m
 passage with all four inputs uncertain, by experiments/permissible_speed's method
 (subset simulation, its script run in this process into ``runs/permissible``, its tables
-into ``permissible/``), against that experiment's nominal track.
+into ``permissible/``), against that experiment's nominal track. ``--part alone``: by
+the same method, that probability at 400 km/h with each input alone uncertain
+(``alone.csv``).
 
     python experiments/uncertain/findings.py                  # --part means
     python experiments/uncertain/findings.py --part sobol     # the Sobol indices
     python experiments/uncertain/findings.py --part speed     # the permissible speed
+    python experiments/uncertain/findings.py --part alone     # P at 400 km/h, each alone
     python experiments/uncertain/findings.py --runs /tmp/f/runs --out /tmp/f \\
         n_realisations=8 simulation.travel=5                   # a look
 
@@ -80,6 +83,9 @@ N_BASE, R = 64, 8
 #: name), subset simulation's passages a level (N p0 = 64 chains: each chain step one
 #: engine batch of four full 16-lane blocks) and its levels at most.
 QUALITY, SUBSET_N, SUBSET_LEVELS = "chinese_63.2_fixed", 640, 7
+#: The alone part's speed (km/h): where the speed part's nominal and uncertain tracks
+#: have their largest probabilities.
+ALONE_SPEED = 400
 
 
 def overrides(case: str) -> tuple[str, ...]:
@@ -129,15 +135,35 @@ def sobol_indices(points: Points, extra=()) -> pd.DataFrame:
     return pd.concat(out, ignore_index=True)
 
 
-def permissible_speed(runs: Path, out: Path, extra=()) -> None:
-    """experiments/permissible_speed's study of QUALITY with every input uncertain."""
+def permissible_study():
+    """experiments/permissible_speed/run.py as a module (its method and its answers)."""
     path = HERE.parent / "permissible_speed" / "run.py"
     spec = importlib.util.spec_from_file_location("permissible_speed_run", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    module.main(["--method", "subset", f"--n={SUBSET_N}", f"--levels={SUBSET_LEVELS}",
-                 f"--qualities={QUALITY}", f"--runs={runs / 'permissible'}",
-                 f"--out={out / 'permissible'}", *overrides("all"), *extra])  # fmt: skip
+    return module
+
+
+def permissible_speed(runs: Path, out: Path, extra=()) -> None:
+    """experiments/permissible_speed's study of QUALITY with every input uncertain."""
+    permissible_study().main(["--method", "subset", f"--n={SUBSET_N}",
+                              f"--levels={SUBSET_LEVELS}", f"--qualities={QUALITY}",
+                              f"--runs={runs / 'permissible'}", f"--out={out / 'permissible'}",
+                              *overrides("all"), *extra])  # fmt: skip
+
+
+def alone(runs: Path, extra=(), progress: bool = True) -> pd.DataFrame:
+    """At ALONE_SPEED, P(unloading rate > LIMIT) per passage with each input alone
+    uncertain, by the speed part's method (a campaign point each, in ``runs/alone``)."""
+    study = permissible_study()
+    method = argparse.Namespace(method="subset", n=SUBSET_N, levels=SUBSET_LEVELS, limit=LIMIT)
+    common = study.overrides(QUALITY, ALONE_SPEED, method, list(extra))
+    points = run(Campaign({name: overrides(name) for name in INPUTS}, tuple(common)),
+                 runs / "alone", progress=progress)  # fmt: skip
+    seconds = points.table.set_index("point")["seconds"]
+    return pd.DataFrame([{"case": name, "speed_kmh": ALONE_SPEED,
+                          **study.answer(points.results[name]), "seconds": seconds[name]}
+                         for name in INPUTS])  # fmt: skip
 
 
 def interval(x: np.ndarray) -> tuple[float, float, float]:
@@ -202,15 +228,19 @@ if __name__ == "__main__":
     parser.add_argument("--runs", type=Path, default=HERE / "runs", help="the points' runs")
     parser.add_argument("--out", type=Path, default=HERE, help="where the results go")
     parser.add_argument("--n", type=int, default=256, help="realisations per point")
-    parser.add_argument("--part", choices=("means", "sobol", "speed"), default="means")
+    parser.add_argument("--part", choices=("means", "sobol", "speed", "alone"), default="means")
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
     args, extra = parser.parse_known_args()
     args.out.mkdir(parents=True, exist_ok=True)
     if args.part == "speed":
-        permissible_speed(args.runs, args.out, extra)  # prints its own table
+        permissible_speed(args.runs, args.out, [*extra, *(["--quiet"] * args.quiet)])
     else:
         if args.part == "sobol":
-            t = sobol_indices(run(sobol_campaign(extra), args.runs, extra), extra)
+            points = run(sobol_campaign(extra), args.runs, extra, progress=not args.quiet)
+            t = sobol_indices(points, extra)
+        elif args.part == "alone":
+            t = alone(args.runs, extra, progress=not args.quiet)
         else:
-            t = means(run(campaign(args.n), args.runs, extra))
+            t = means(run(campaign(args.n), args.runs, extra, progress=not args.quiet))
         t.to_csv(args.out / f"{args.part}.csv", index=False)
         print(t.to_string(index=False, float_format=lambda x: f"{x:.4g}"))

@@ -17,10 +17,10 @@ from tmem.studies.sobol import Design
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def study(name: str):
-    """``experiments/<name>/run.py`` as a module."""
+def study(name: str, script: str = "run.py"):
+    """``experiments/<name>/<script>`` as a module."""
     spec = importlib.util.spec_from_file_location(
-        f"{name}_run", ROOT / "experiments" / name / "run.py"
+        f"{name}_{Path(script).stem}", ROOT / "experiments" / name / script
     )
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -106,6 +106,29 @@ def test_permissible_speed_command_runs_and_resumes(tmp_path, capfd):
     assert {p: p.stat().st_mtime_ns for p in mtimes} == mtimes  # read back, not rerun
     assert len(pd.read_csv(campaign)) == 2
     assert pd.read_csv(tmp_path / "probability.csv").equals(table)
+
+
+def test_uncertain_permissible_speed_stands_beside_the_nominal(tmp_path):
+    """experiments/uncertain/findings.py's comparison: the committed nominal rows of its
+    quality and the uncertain run's rows (here the nominal's, P and interval halved) in
+    one table, each track's crossings as permissible_speed computes them alone, the
+    halved curve crossing 1e-6 later, and the figure of both."""
+    ps, findings = study("permissible_speed"), study("uncertain", "findings.py")
+    nominal = pd.read_csv(ROOT / "experiments/permissible_speed/probability.csv")
+    nominal = nominal[nominal["quality"] == findings.QUALITY].reset_index(drop=True)
+    halved = nominal.assign(**{k: nominal[k] / 2 for k in ("P", "ci_low", "ci_high")})
+    (tmp_path / "permissible").mkdir()
+    halved.to_csv(tmp_path / "permissible" / "probability.csv", index=False)
+    table = findings.speed_comparison(tmp_path)
+    assert table["quality"].tolist() == ["nominal"] * len(nominal) + ["uncertain"] * len(nominal)
+    cross = pd.read_csv(tmp_path / "speed_crossings.csv")
+    for case, rows in (("nominal", nominal), ("uncertain", halved)):
+        alone = ps.crossings(rows).drop(columns="quality")
+        mine = cross[cross["quality"] == case].drop(columns="quality").reset_index(drop=True)
+        pd.testing.assert_frame_equal(mine, alone)
+    at = cross[cross["target"] == 1e-6].set_index("quality")["speed_kmh"]
+    assert at["uncertain"] > at["nominal"]
+    assert (tmp_path / "permissible_speed.png").stat().st_size > 0
 
 
 # -- the ranking at speed ------------------------------------------------------------------

@@ -16,7 +16,8 @@ km/h: a Saltelli design per speed, each sample's realisations replicates of the 
 ``--part speed``: the permissible speed at P(unloading rate > 0.6) = 1e-6 per 20 m
 passage with all four inputs uncertain, by experiments/permissible_speed's method
 (subset simulation, its script run in this process into ``runs/permissible``, its tables
-into ``permissible/``), against that experiment's nominal track. ``--part alone``: by
+into ``permissible/``), against that experiment's nominal track (both in ``speed.csv``,
+``speed_crossings.csv`` and ``permissible_speed.png``). ``--part alone``: by
 the same method, that probability at 400 km/h with each input alone uncertain
 (``alone.csv``).
 
@@ -152,6 +153,29 @@ def permissible_speed(runs: Path, out: Path, extra=()) -> None:
                               *overrides("all"), *extra])  # fmt: skip
 
 
+def speed_comparison(out: Path) -> pd.DataFrame:
+    """QUALITY's probabilities on the nominal track (experiments/permissible_speed's
+    ``probability.csv``) beside those with every input uncertain (``permissible/``):
+    ``speed.csv``, the crossings of both (``speed_crossings.csv``, by that experiment's
+    interpolation) and ``permissible_speed.png``, both curves."""
+    study = permissible_study()
+    nominal = pd.read_csv(HERE.parent / "permissible_speed" / "probability.csv")
+    uncertain = pd.read_csv(out / "permissible" / "probability.csv")
+    table = pd.concat([nominal[nominal["quality"] == QUALITY].assign(quality="nominal"),
+                       uncertain.assign(quality="uncertain")], ignore_index=True)  # fmt: skip
+    table = table.sort_values(["quality", "speed_kmh"], ignore_index=True)
+    cross = study.crossings(table)
+    table.to_csv(out / "speed.csv", index=False)
+    cross.to_csv(out / "speed_crossings.csv", index=False)
+    study.figure(table, out / "permissible_speed.png")
+    print("\n| track | P > 1e-4 per passage from | P > 1e-6 per passage from "
+          "| P > 1e-4 per km from |\n|---|---|---|---|")  # fmt: skip
+    for case, g in cross.groupby("quality", sort=False):
+        speeds = table.loc[table["quality"] == case, "speed_kmh"]
+        print(f"| {case} | " + " | ".join(study.describe(r, speeds) for r in g.itertuples()) + " |")
+    return table
+
+
 def alone(runs: Path, extra=(), progress: bool = True) -> pd.DataFrame:
     """At ALONE_SPEED, P(unloading rate > LIMIT) per passage with each input alone
     uncertain, by the speed part's method (a campaign point each, in ``runs/alone``)."""
@@ -234,6 +258,7 @@ if __name__ == "__main__":
     args.out.mkdir(parents=True, exist_ok=True)
     if args.part == "speed":
         permissible_speed(args.runs, args.out, [*extra, *(["--quiet"] * args.quiet)])
+        speed_comparison(args.out)
     else:
         if args.part == "sobol":
             points = run(sobol_campaign(extra), args.runs, extra, progress=not args.quiet)

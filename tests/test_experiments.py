@@ -217,5 +217,13 @@ def test_uncertain_findings_commands_run(tmp_path):
                                        "vehicle.cp", "vehicle.ks", "vehicle.cs",
                                        "irregularity"}  # fmt: skip
     alone = pd.read_csv(tmp_path / "alone.csv")
-    assert alone["case"].tolist() == ["subgrade", "pad", "primary", "secondary"]
+    assert alone["case"].tolist() == [
+        "nominal",
+        "subgrade",
+        "pad",
+        "primary",
+        "secondary",
+        "subgrade_45.5",
+        "subgrade_84.5",
+    ]
     assert ((alone["ci_low"] <= alone["P"]) & (alone["P"] <= alone["ci_high"])).all()

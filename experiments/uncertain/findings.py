@@ -18,8 +18,10 @@ passage with all four inputs uncertain, by experiments/permissible_speed's metho
 (subset simulation, its script run in this process into ``runs/permissible``, its tables
 into ``permissible/``), against that experiment's nominal track (both in ``speed.csv``,
 ``speed_crossings.csv`` and ``permissible_speed.png``). ``--part alone``: by
-the same method, that probability at 400 km/h with each input alone uncertain
-(``alone.csv``).
+the same method, that probability at 400 km/h with each input alone uncertain, and
+with none at the same N, and with the subgrade fixed 30 % off its median
+(``alone.csv``). ``--part check``: the speed part's nominal and uncertain runs at 387.5
+km/h again with another seed (``check.csv``).
 
     python experiments/uncertain/findings.py                  # --part means
     python experiments/uncertain/findings.py --part sobol     # the Sobol indices
@@ -87,6 +89,11 @@ QUALITY, SUBSET_N, SUBSET_LEVELS = "chinese_63.2_fixed", 640, 7
 #: The alone part's speed (km/h): where the speed part's nominal and uncertain tracks
 #: have their largest probabilities.
 ALONE_SPEED = 400
+#: And the subgrade fixed off its median (N/m^2: -30 % and +30 %), to see how P depends
+#: on it.
+SUBGRADE_FIXED = (45.5e6, 84.5e6)
+#: The check part: the speed and the seed (the speed part's runs have seed 0).
+CHECK_SPEED, CHECK_SEED = 387.5, 1
 
 
 def overrides(case: str) -> tuple[str, ...]:
@@ -176,18 +183,40 @@ def speed_comparison(out: Path) -> pd.DataFrame:
     return table
 
 
-def alone(runs: Path, extra=(), progress: bool = True) -> pd.DataFrame:
-    """At ALONE_SPEED, P(unloading rate > LIMIT) per passage with each input alone
-    uncertain, by the speed part's method (a campaign point each, in ``runs/alone``)."""
-    study = permissible_study()
+def alone_campaign(extra=()) -> Campaign:
+    """At ALONE_SPEED, the nominal track, each input alone uncertain and the subgrade
+    fixed at each of SUBGRADE_FIXED, by the speed part's method (a point each, the same
+    N and seed)."""
     method = argparse.Namespace(method="subset", n=SUBSET_N, levels=SUBSET_LEVELS, limit=LIMIT)
-    common = study.overrides(QUALITY, ALONE_SPEED, method, list(extra))
-    points = run(Campaign({name: overrides(name) for name in INPUTS}, tuple(common)),
-                 runs / "alone", progress=progress)  # fmt: skip
+    common = permissible_study().overrides(QUALITY, ALONE_SPEED, method, list(extra))
+    points = {name: overrides(name) for name in ("nominal", *INPUTS)}
+    points |= {f"subgrade_{k / 1e6:g}": (f"track.subgrade.k={k:g}",) for k in SUBGRADE_FIXED}
+    return Campaign(points, tuple(common))
+
+
+def check_campaign(extra=()) -> Campaign:
+    """The speed part's two tracks again at CHECK_SPEED with another seed (CHECK_SEED),
+    by the same method: independent of the speed part's runs, which share one seed."""
+    method = argparse.Namespace(method="subset", n=SUBSET_N, levels=SUBSET_LEVELS, limit=LIMIT)
+    common = permissible_study().overrides(QUALITY, CHECK_SPEED, method, list(extra))
+    points = {name: overrides(name) for name in ("nominal", "all")}
+    return Campaign(points, (*common, f"seed={CHECK_SEED}"))
+
+
+def answers(points: Points, speed: float) -> pd.DataFrame:
+    """Each point's rare-event answer (:func:`experiments.permissible_speed.run.answer`)
+    with its seconds, a row per point."""
     seconds = points.table.set_index("point")["seconds"]
-    return pd.DataFrame([{"case": name, "speed_kmh": ALONE_SPEED,
-                          **study.answer(points.results[name]), "seconds": seconds[name]}
-                         for name in INPUTS])  # fmt: skip
+    answer = permissible_study().answer
+    rows = [{"case": name, "speed_kmh": speed, **answer(result), "seconds": seconds[name]}
+            for name, result in points.results.items()]  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def alone(runs: Path, extra=(), progress: bool = True) -> pd.DataFrame:
+    """P(unloading rate > LIMIT) per passage of each point of :func:`alone_campaign`
+    (run into ``runs/alone``, resumable)."""
+    return answers(run(alone_campaign(extra), runs / "alone", progress=progress), ALONE_SPEED)
 
 
 def interval(x: np.ndarray) -> tuple[float, float, float]:
@@ -252,7 +281,9 @@ if __name__ == "__main__":
     parser.add_argument("--runs", type=Path, default=HERE / "runs", help="the points' runs")
     parser.add_argument("--out", type=Path, default=HERE, help="where the results go")
     parser.add_argument("--n", type=int, default=256, help="realisations per point")
-    parser.add_argument("--part", choices=("means", "sobol", "speed", "alone"), default="means")
+    parser.add_argument(
+        "--part", choices=("means", "sobol", "speed", "alone", "check"), default="means"
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
     args, extra = parser.parse_known_args()
     args.out.mkdir(parents=True, exist_ok=True)
@@ -265,6 +296,9 @@ if __name__ == "__main__":
             t = sobol_indices(points, extra)
         elif args.part == "alone":
             t = alone(args.runs, extra, progress=not args.quiet)
+        elif args.part == "check":
+            points = run(check_campaign(extra), args.runs / "check", progress=not args.quiet)
+            t = answers(points, CHECK_SPEED)
         else:
             t = means(run(campaign(args.n), args.runs, extra, progress=not args.quiet))
         t.to_csv(args.out / f"{args.part}.csv", index=False)

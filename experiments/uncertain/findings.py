@@ -27,6 +27,7 @@ km/h again with another seed (``check.csv``).
     python experiments/uncertain/findings.py --part sobol     # the Sobol indices
     python experiments/uncertain/findings.py --part speed     # the permissible speed
     python experiments/uncertain/findings.py --part alone     # P at 400 km/h, each alone
+    python experiments/uncertain/findings.py --part check     # 387.5 km/h, another seed
     python experiments/uncertain/findings.py --runs /tmp/f/runs --out /tmp/f \\
         n_realisations=8 simulation.travel=5                   # a look
 
@@ -37,6 +38,7 @@ git; resumable: rerun the command), then ``means.csv`` (``sobol.csv``) is writte
 from __future__ import annotations
 
 import argparse
+import functools
 import importlib.util
 from pathlib import Path
 
@@ -143,6 +145,7 @@ def sobol_indices(points: Points, extra=()) -> pd.DataFrame:
     return pd.concat(out, ignore_index=True)
 
 
+@functools.cache
 def permissible_study():
     """experiments/permissible_speed/run.py as a module (its method and its answers)."""
     path = HERE.parent / "permissible_speed" / "run.py"
@@ -183,24 +186,26 @@ def speed_comparison(out: Path) -> pd.DataFrame:
     return table
 
 
+def subset_overrides(speed: float, extra=()) -> list[str]:
+    """The speed part's rare-event overrides of one run of QUALITY at ``speed`` (km/h)."""
+    method = argparse.Namespace(method="subset", n=SUBSET_N, levels=SUBSET_LEVELS, limit=LIMIT)
+    return permissible_study().overrides(QUALITY, speed, method, list(extra))
+
+
 def alone_campaign(extra=()) -> Campaign:
     """At ALONE_SPEED, the nominal track, each input alone uncertain and the subgrade
     fixed at each of SUBGRADE_FIXED, by the speed part's method (a point each, the same
     N and seed)."""
-    method = argparse.Namespace(method="subset", n=SUBSET_N, levels=SUBSET_LEVELS, limit=LIMIT)
-    common = permissible_study().overrides(QUALITY, ALONE_SPEED, method, list(extra))
     points = {name: overrides(name) for name in ("nominal", *INPUTS)}
     points |= {f"subgrade_{k / 1e6:g}": (f"track.subgrade.k={k:g}",) for k in SUBGRADE_FIXED}
-    return Campaign(points, tuple(common))
+    return Campaign(points, tuple(subset_overrides(ALONE_SPEED, extra)))
 
 
 def check_campaign(extra=()) -> Campaign:
     """The speed part's two tracks again at CHECK_SPEED with another seed (CHECK_SEED),
     by the same method: independent of the speed part's runs, which share one seed."""
-    method = argparse.Namespace(method="subset", n=SUBSET_N, levels=SUBSET_LEVELS, limit=LIMIT)
-    common = permissible_study().overrides(QUALITY, CHECK_SPEED, method, list(extra))
     points = {name: overrides(name) for name in ("nominal", "all")}
-    return Campaign(points, (*common, f"seed={CHECK_SEED}"))
+    return Campaign(points, (*subset_overrides(CHECK_SPEED, extra), f"seed={CHECK_SEED}"))
 
 
 def answers(points: Points, speed: float) -> pd.DataFrame:
@@ -211,12 +216,6 @@ def answers(points: Points, speed: float) -> pd.DataFrame:
     rows = [{"case": name, "speed_kmh": speed, **answer(result), "seconds": seconds[name]}
             for name, result in points.results.items()]  # fmt: skip
     return pd.DataFrame(rows)
-
-
-def alone(runs: Path, extra=(), progress: bool = True) -> pd.DataFrame:
-    """P(unloading rate > LIMIT) per passage of each point of :func:`alone_campaign`
-    (run into ``runs/alone``, resumable)."""
-    return answers(run(alone_campaign(extra), runs / "alone", progress=progress), ALONE_SPEED)
 
 
 def interval(x: np.ndarray) -> tuple[float, float, float]:
@@ -294,11 +293,11 @@ if __name__ == "__main__":
         if args.part == "sobol":
             points = run(sobol_campaign(extra), args.runs, extra, progress=not args.quiet)
             t = sobol_indices(points, extra)
-        elif args.part == "alone":
-            t = alone(args.runs, extra, progress=not args.quiet)
-        elif args.part == "check":
-            points = run(check_campaign(extra), args.runs / "check", progress=not args.quiet)
-            t = answers(points, CHECK_SPEED)
+        elif args.part in ("alone", "check"):  # rare-event points, each in runs/PART/
+            campaign, speed = {"alone": (alone_campaign, ALONE_SPEED),
+                               "check": (check_campaign, CHECK_SPEED)}[args.part]  # fmt: skip
+            points = run(campaign(extra), args.runs / args.part, progress=not args.quiet)
+            t = answers(points, speed)
         else:
             t = means(run(campaign(args.n), args.runs, extra, progress=not args.quiet))
         t.to_csv(args.out / f"{args.part}.csv", index=False)

@@ -1,7 +1,10 @@
 """Fixtures shared by the test modules."""
 
+import os
+import subprocess
 import sys
 import warnings
+from pathlib import Path
 
 import pytest
 
@@ -35,3 +38,39 @@ def refused(capsys, monkeypatch):
         return stop.value.code, out
 
     return run_refused
+
+
+@pytest.fixture
+def read_only():
+    """``read_only(path)``: ``path`` (a directory) seen read-only, as on a read-only file
+    system or a share without write access: a read-only bind mount of it for root (who
+    may write anywhere else), its write bits removed otherwise; skipped where neither
+    can be made. Returns the read-only path."""
+    made = []
+
+    def make(path):
+        path = Path(path)
+        if os.geteuid() != 0:
+            for p in [path, *path.rglob("*")]:
+                p.chmod(p.stat().st_mode & ~0o222)
+            made.append(("chmod", path))
+            return path
+        view = path.parent / f"{path.name}.read_only"
+        view.mkdir()
+        mount = ["mount", "--bind", str(path), str(view)]
+        ro = ["mount", "-o", "remount,ro,bind", str(view)]
+        if subprocess.run(mount, capture_output=True).returncode != 0:
+            view.rmdir()
+            pytest.skip("no read-only bind mount here")
+        made.append(("mount", view))
+        if subprocess.run(ro, capture_output=True).returncode != 0:
+            pytest.skip("no read-only bind mount here")
+        return view
+
+    yield make
+    for how, path in made:
+        if how == "mount":
+            subprocess.run(["umount", str(path)], check=True)
+        else:
+            for p in [path, *path.rglob("*")]:
+                p.chmod(p.stat().st_mode | 0o200)

@@ -1,6 +1,9 @@
 """The campaign runner: named points of any study kind, run in one process, resumed point
 by point, one tidy table back."""
 
+import shutil
+from pathlib import Path
+
 import pandas as pd
 import pytest
 from hydra.errors import ConfigCompositionException
@@ -135,3 +138,69 @@ def test_a_config_set_by_values_equals_hydras_composition(overrides):
     assert tmem.load_config(overrides).seed == hydras.seed
     with pytest.raises(ConfigCompositionException, match="Could not override 'speed'"):
         tmem.load_config([*overrides, "speed=300"])
+
+
+@pytest.mark.parametrize("name", ["../escape", "/tmp/abs_escape", "a/b", ".", "..", "a b"])
+def test_a_point_named_as_a_path_is_refused(tmp_path, capsys, name):
+    """A campaign file is shared data: a point's name is one plain folder name, or the
+    point would write outside ``--runs`` (``../x``, ``/tmp/x``) or make nested folders."""
+    path = tmp_path / "c.yaml"
+    path.write_text(f'points:\n  "{name}": [n_realisations=2]\n')
+    assert tmem.campaign.main([str(path), "--runs", str(tmp_path / "runs")]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "must be one folder name" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.yaml"]
+    with pytest.raises(TmemError, match="one folder name"):
+        Campaign({name: ()})
+    Campaign({"band_4-200.v2": ()})  # letters, digits, '-', '_' and '.'
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("common: n_realisations=16\npoints:\n  a: []\n", "common: 'n_realisations=16' must "
+         "be a list of overrides"),
+        ("points:\n  a: [hydra.run.dir=/tmp/elsewhere]\n", "points.a='hydra.run.dir=/tmp/"
+         "elsewhere': a point runs in RUNS/NAME"),
+        ("common: [hydra/launcher=joblib]\npoints:\n  a: []\n", "Hydra's own keys have no "
+         "effect there"),
+    ],
+)  # fmt: skip
+def test_a_campaign_file_that_would_be_misread_is_refused(tmp_path, capsys, text, message):
+    path = tmp_path / "c.yaml"
+    path.write_text(text)
+    assert tmem.campaign.main([str(path), "--runs", str(tmp_path / "runs")]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and message in err, err
+
+
+def test_ctrl_c_ends_a_campaign_in_one_line(tmp_path, capsys, monkeypatch):
+    path = tmp_path / "c.yaml"
+    path.write_text("points:\n  a: [n_realisations=2]\n")
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(tmem.campaign, "run", interrupted)
+    assert tmem.campaign.main([str(path), "--runs", str(tmp_path / "runs")]) == 130
+    err = capsys.readouterr().err.strip()
+    assert err == (f"tmem: interrupted; the finished points are stored in {tmp_path / 'runs'}: "
+                   "rerun the same command to resume")  # fmt: skip
+
+
+def test_a_read_only_runs_folder_is_named_and_a_finished_campaign_read(
+    campaign, tmp_path, capsys, read_only
+):
+    """Points to run in a folder that cannot be written: one line before anything runs. A
+    finished campaign only reads its runs, so it prints its table from a read-only copy."""
+    spec, runs, points = campaign
+    path = tmp_path / "c.yaml"
+    path.write_text(CAMPAIGN)
+    assert tmem.campaign.main([str(path), "--runs", "/proc/tmem-runs", *TINY]) == 2
+    err = capsys.readouterr().err.strip()  # (/proc: no file may be made there)
+    assert err.startswith("tmem: error: --runs='/proc/tmem-runs': cannot write in /proc (")
+    copy = Path(shutil.copytree(runs, tmp_path / "runs"))
+    view = read_only(copy)
+    assert tmem.campaign.main([str(path), "--runs", str(view), *TINY]) == 0
+    out = capsys.readouterr()
+    assert "3 points; the table in" in out.out and "tmem:" not in out.err

@@ -72,6 +72,13 @@ CASES = [
     (["rare_event.threshold=0.5"], "rare_event.threshold=0.5", "add +study=rare_event"),
     (["rare_event.p0=0.2"], "rare_event.p0=0.2", "add +study=rare_event"),
     (["sensitivity.n_base=4"], "sensitivity.n_base=4", "add +study=sobol"),
+    # ... or its section given whole.
+    (["rare_event={threshold:0.5}"], "rare_event={'threshold': 0.5}", "the section of the "
+     "rare_event study: add +study=rare_event"),
+    (["sensitivity={n_base:8}"], "sensitivity={'n_base': 8}", "add +study=sobol"),
+    # A speed refused for its own reason: not finite, or too slow for the plan.
+    (["speed_kmh=inf"], "speed_kmh=inf", "must be a finite number > 0 (km/h)"),
+    (["speed_kmh=1e-9"], "speed_kmh=1e-09", "too slow: a pad period lasts T_p = 2.25e+09 s"),
     (["n_realisations=1000000000"], "n_realisations=1000000000", "GiB of memory: at most"),
     # A Sobol range replaced by a law without null first: Hydra cannot merge them.
     (["+study=sobol", "sensitivity.parameters={track.pad.k:{lognormal:{median:6e7,cov:0.3}}}"],
@@ -258,3 +265,31 @@ def test_summarise_checks_the_stored_config_and_never_resolves_it(
     (tmp_path / "config.yaml").write_text(numeric)
     proc = summarise(tmp_path)
     assert proc.returncode == 2 and "speed_kmh" in proc.stderr and secret not in proc.stderr
+
+
+@pytest.mark.xdist_group("tiny_study")
+def test_sensitivity_and_summarise_say_what_cannot_be_written(tiny_study, capsys, read_only):
+    """A read-only output folder: one line that names it, exit status 2, nothing run."""
+    import tmem.sensitivity
+
+    assert tmem.sensitivity.main(["hydra.sweep.dir=/proc/tmem-sobol"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("tmem: error: hydra.sweep.dir='/proc/tmem-sobol': cannot write in ")
+    view = read_only(tiny_study.parent)
+    assert tmem.summarise.main([str(view / "run")]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1
+    assert err.startswith(f"tmem: error: RUN_DIR='{view / 'run'}': cannot write in {view}")
+
+
+def test_ctrl_c_ends_a_sensitivity_study_in_one_line(tmp_path, capsys, monkeypatch):
+    import tmem.sensitivity
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(tmem.sensitivity, "run", interrupted)
+    assert tmem.sensitivity.main([f"hydra.sweep.dir={tmp_path}"]) == 130
+    err = capsys.readouterr().err.strip()
+    assert err == (f"tmem: interrupted; the finished samples are stored in {tmp_path}: rerun "
+                   "the same command to resume")  # fmt: skip

@@ -114,9 +114,9 @@ def study_sections() -> dict[str, str]:
 
 
 def check_study_keys(overrides: list[str]) -> None:
-    """Refuse a key of a study's section without its study (``rare_event.p0=0.2`` with
-    no ``+study=rare_event``): a :class:`~tmem.errors.ConfigError` that names the
-    ``+study=`` it needs."""
+    """Refuse a key of a study's section, or the section given whole, without its study
+    (``rare_event.p0=0.2`` or ``rare_event={p0:0.2}`` with no ``+study=rare_event``): a
+    :class:`~tmem.errors.ConfigError` that names the ``+study=`` it needs."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
     from tmem.errors import ConfigError
@@ -127,9 +127,13 @@ def check_study_keys(overrides: list[str]) -> None:
     for o in parsed:
         key = o.get_key_element().lstrip("+~")
         study = sections.get(key.split(".")[0])
-        if study is not None and key != key.split(".")[0] and study not in studies:
+        whole = key in sections and not o.is_delete() and o.value() not in (None, "null")
+        if study is not None and (key not in sections or whole) and study not in studies:
             raise ConfigError(
-                key, o.value(), f"a key of the {study} study: add +study={study} to set it"
+                key,
+                o.value(),
+                f"{'the section' if whole else 'a key'} of the {study} study: "
+                f"add +study={study} to set it",
             )
 
 

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from tmem.config import (
+    DT_RESOLVED,
     MAX_PHASES,
     MIN_MARGIN,
     HalfCarConfig,
@@ -156,6 +157,14 @@ def build(c: TmemConfig) -> tuple[Model, Plan]:
                       params.discrete_pads, c.solver.steps_per_pad)  # fmt: skip
     if plan.n_phases > MAX_PHASES:
         period = params.pad_spacing / V
+        if period / MAX_PHASES > DT_RESOLVED:  # no step that resolves the wheel would do
+            slowest = params.pad_spacing / (MAX_PHASES * c.solver.dt_max) * 3.6
+            raise ConfigError(
+                "speed_kmh", c.speed_kmh,
+                f"too slow: a pad period lasts T_p = {period:.4g} s, {plan.n_phases} steps "
+                f"of solver.dt_max = {c.solver.dt_max:g} s, more than the {MAX_PHASES} pad "
+                f"phases the plan can hold: must be >= {slowest:.4g} km/h",
+            )  # fmt: skip
         raise ConfigError(
             "solver.dt_max", c.solver.dt_max,
             f"needs {plan.n_phases} pad phases of T_p = {period:.4g} s, more than the "

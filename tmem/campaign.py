@@ -19,7 +19,7 @@ import hydra
 from hydra.core.config_store import ConfigStore
 from omegaconf import OmegaConf
 
-from tmem.experiment import USER_ERRORS, refuse, show_warning
+from tmem.experiment import USER_ERRORS, interrupted, refuse, show_warning
 from tmem.studies.campaign import Campaign, check, run, stored, write_table
 
 #: A multirun's jobs and their spec (the campaign, where it runs, its overrides).
@@ -86,11 +86,11 @@ def main(argv: list[str]) -> int:
                         help="run as a Hydra multirun of this many jobs")  # fmt: skip
     args, overrides = parser.parse_known_args(argv)
     warnings.showwarning = show_warning
+    runs = args.runs or args.campaign.parent / "runs"
     try:
         campaign = Campaign.load(args.campaign)
         if args.only:
             campaign = campaign.only(args.only.split(","))
-        runs = args.runs or args.campaign.parent / "runs"
         if args.chunks:
             own = [o for o in overrides if not o.startswith(("hydra.", "hydra/"))]
             check(campaign, runs, own)  # every point, before a job starts
@@ -99,6 +99,8 @@ def main(argv: list[str]) -> int:
             table = run(campaign, runs, overrides).table
     except USER_ERRORS as err:
         return refuse(err)
+    except KeyboardInterrupt:
+        return interrupted("points", runs)
     shown = [c for c in table.columns if not c.endswith(("/std", "/q05", "/q95"))][:12]
     print(table[shown].to_string(index=False))
     print(f"\n{len(table)} points; the table in {runs / 'campaign.csv'}")

@@ -32,6 +32,10 @@ MAX_CARS = 16
 #: Most pad phases a plan may hold: each keeps a factorisation (about 3 MB at the default
 #: mesh), so this bounds memory (57 phases at the defaults).
 MAX_PHASES = 1000
+#: Longest step that still resolves the wheel on the track (its resonance, 30-100 Hz, at
+#: ten steps a period): a plan that needs a longer one to hold its pad phases is refused
+#: for its speed, not for its step.
+DT_RESOLVED = 1e-3
 #: Stiffest and most damped support accepted (per pad, or per metre for mortar and
 #: subgrade). Real supports stay below 1e10 N/m and 1e6 N s/m (thesis ranges: 20-1300
 #: MN/m, 20-130 kN s/m); the tests take 1e15 N/m as rigid. Beyond these bounds the
@@ -427,7 +431,10 @@ def _check_value(name: str, value, meta) -> None:
     if bad:
         integer = all(isinstance(x, int) and not isinstance(x, bool) for x in bad)
         unit = f" ({meta['unit']})" if meta["unit"] else ""
-        text = f"{'each ' if many else ''}must be {valid.text(integer)}{unit}"
+        valid_text = valid.text(integer)
+        finite = all(math.isfinite(x) for x in bad) or valid_text.startswith("a finite")
+        text = f"{'each ' if many else ''}must be {'' if finite else 'a finite number '}"
+        text += f"{valid_text}{unit}"
         raise ConfigError(name, value, text)
 
 

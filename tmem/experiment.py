@@ -54,10 +54,16 @@ def main(cfg: DictConfig) -> None:
         print(f"tmem: error: {err}", file=sys.stderr)
         sys.exit(2)
     except KeyboardInterrupt:
-        print(f"\ntmem: interrupted; the finished {kind.UNIT} are stored in {run_dir}: rerun "
-              "the same command to resume", file=sys.stderr)  # fmt: skip
-        sys.exit(130)
+        sys.exit(interrupted(kind.UNIT, run_dir))
     print(result.lines(run_dir))
+
+
+def interrupted(unit: str, where) -> int:
+    """Say in one line on stderr that Ctrl-C stopped a command whose finished ``unit``
+    (batches, levels, points, samples) are stored in ``where``; the exit status, 130."""
+    print(f"\ntmem: interrupted; the finished {unit} are stored in {where}: rerun the same "
+          "command to resume", file=sys.stderr)  # fmt: skip
+    return 130
 
 
 def show_warning(message, category, filename, lineno, file=None, line=None):

@@ -24,7 +24,16 @@ from omegaconf.errors import OmegaConfBaseException
 
 import tmem
 from tmem.errors import TmemError
-from tmem.experiment import INFO_FLAGS, USER_ERRORS, cli, first_point, refuse, show_warning
+from tmem.experiment import (
+    INFO_FLAGS,
+    USER_ERRORS,
+    cli,
+    first_point,
+    interrupted,
+    refuse,
+    show_warning,
+)
+from tmem.store import check_writable
 from tmem.studies.campaign import Campaign, run
 from tmem.studies.sobol import SAMPLE_KEY, design, gather
 
@@ -70,17 +79,21 @@ def arguments(argv: list[str]) -> list[str]:
 def in_process(argv: list[str]) -> int:
     """Run the design's samples as a campaign in this process; the exit status."""
     warnings.showwarning = show_warning
+    runs = None
     try:
         n = n_samples(argv)
         if n is None:
             tmem.load_config([STUDY, *argv])  # raises the composition's error
         runs = Path(tmem.load_config([STUDY, *argv], hydra=True).hydra.sweep.dir)
+        check_writable(runs, "hydra.sweep.dir")  # the analysis is written there too
         own = tuple(a for a in argv if not a.startswith(("hydra.", "hydra/")))
         points = {str(k): (f"{SAMPLE_KEY}={k}",) for k in range(n)}
         run(Campaign(points, (STUDY, *own), reports=False), runs)
         print(gather(runs))
     except USER_ERRORS as err:
         return refuse(err)
+    except KeyboardInterrupt:
+        return interrupted("samples", runs or "hydra.sweep.dir")
     return 0
 
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from tmem.errors import TmemError
-from tmem.store import read_config
+from tmem.store import check_writable, read_config
 from tmem.studies import plain, rare_event, sobol
 from tmem.studies.sweep import jobs
 
@@ -65,6 +65,7 @@ def summarise(run_dir) -> str:
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise TmemError(f"RUN_DIR={str(run_dir)!r}: not a directory")
+    check_writable(run_dir, "RUN_DIR")  # it rebuilds the summaries, reports, recordings
     if (run_dir / "config.yaml").is_file():
         return of_run(run_dir).summarise(run_dir)
     if jobs(run_dir, "config.yaml"):
@@ -78,4 +79,5 @@ def merge(out, run_dirs) -> str:
     for d in run_dirs:
         if not (Path(d) / "config.yaml").is_file():
             raise TmemError(f"{d}: not a tmem run directory (no config.yaml)")
+    check_writable(out, "OUT")
     return of_run(run_dirs[0]).merge(out, run_dirs)

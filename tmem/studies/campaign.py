@@ -27,6 +27,7 @@ into ``RUNS``.
 from __future__ import annotations
 
 import argparse
+import re
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,11 +37,26 @@ from omegaconf import OmegaConf
 from tqdm import tqdm
 
 from tmem.errors import ConfigError, TmemError
-from tmem.store import atomic_write, read_config
+from tmem.store import atomic_write, check_writable, read_config
 from tmem.store import without as config_without
 
 #: A point's run time, summed over the invocations that computed it.
 TIMING = "timing.yaml"
+#: A point's name: one plain folder name under the runs directory (a campaign file is
+#: data that people share: ``../x``, ``/tmp/x`` or ``a/b`` would write outside it).
+POINT_NAME = re.compile(r"[A-Za-z0-9._-]+")
+
+
+def check_point_name(name: str) -> None:
+    """Refuse a point's name that is not one plain folder name: letters, digits, ``-``,
+    ``_`` and ``.``, not ``.`` or ``..``."""
+    if not POINT_NAME.fullmatch(name) or name in (".", ".."):
+        raise ConfigError(
+            "points",
+            name,
+            "a point's name must be one folder name of letters, digits, "
+            "'-', '_' and '.' (not '.' or '..'): it names the point's run directory",
+        )
 
 
 @dataclass(frozen=True)
@@ -53,6 +69,18 @@ class Campaign:
     points: dict
     common: tuple[str, ...] = ()
     reports: bool = True
+
+    def __post_init__(self):
+        for name, overrides in self.points.items():
+            check_point_name(name)
+            for o in (*self.common, *overrides):
+                if o.lstrip("+~").startswith(("hydra.", "hydra/")):
+                    raise ConfigError(
+                        f"points.{name}",
+                        o,
+                        "a point runs in RUNS/NAME with Hydra's "
+                        "defaults: Hydra's own keys have no effect there, leave them out",
+                    )
 
     @classmethod
     def load(cls, path) -> Campaign:
@@ -75,6 +103,9 @@ class Campaign:
         for name, overrides in data["points"].items():
             if not isinstance(overrides, list):
                 raise TmemError(f"{path}: point {name}: its overrides must be a list")
+        if not isinstance(data.get("common") or [], list):
+            raise TmemError(f"{path}: common: {data['common']!r} must be a list of overrides, "
+                            'e.g. common: [n_realisations=16, "record=[]"]')  # fmt: skip
         points = {str(k): tuple(str(o) for o in v) for k, v in data["points"].items()}
         reports = data.get("reports", True)
         if not isinstance(reports, bool):
@@ -134,10 +165,7 @@ def run(campaign: Campaign, runs, extra=(), progress: bool = True, table: bool =
     multirun's jobs leave that to its end). ``extra``: overrides after every point's (a
     smaller window, fewer realisations)."""
     runs = Path(runs)
-    planned = check(campaign, runs, extra)
-    results = {}
-    for name, (kind, scenario) in planned.items():
-        results[name] = _finished(kind, runs / name, scenario)
+    planned, results = _checked(campaign, runs, extra)
     bar = tqdm(total=len(planned), initial=sum(r is not None for r in results.values()),
                desc="campaign", unit="point", disable=not progress)  # fmt: skip
     with bar:
@@ -177,22 +205,39 @@ def _groups(planned: dict, names: list[str]):
 
 def write_table(runs, table: pd.DataFrame) -> None:
     """``table``'s rows into ``runs/campaign.csv``, replacing the rows of its points: the
-    table of every point run into one directory, by whichever campaigns."""
+    table of every point run into one directory, by whichever campaigns. A file that
+    already holds these rows is left as it is (a finished campaign needs no writing)."""
     path = Path(runs) / "campaign.csv"
+    old = ""
     if path.is_file():
-        old = pd.read_csv(path)
-        table = pd.concat([old[~old["point"].isin(table["point"])], table], ignore_index=True)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write(path, lambda p: table.to_csv(p, index=False))
+        old = path.read_text()
+        stored = pd.read_csv(path)
+        table = pd.concat([stored[~stored["point"].isin(table["point"])], table],
+                          ignore_index=True)  # fmt: skip
+    text = table.to_csv(index=False)
+    if text != old:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write(path, lambda p: p.write_text(text))
 
 
 def check(campaign: Campaign, runs, extra=()) -> dict:
     """Every point checked (its config, the gate, its run directory) before any runs, a
     mistake at the last point costing nothing; each point's kind and scenario by name."""
+    return _checked(campaign, runs, extra)[0]
+
+
+def _checked(campaign: Campaign, runs, extra) -> tuple[dict, dict]:
+    """:func:`check`'s kinds and scenarios, and each point's finished result (None: to
+    run). A finished campaign is only read, so only one with points to run needs to
+    write in ``runs``."""
     planned = _plan(campaign, extra)
+    results = {name: _finished(kind, Path(runs) / name, scenario)
+               for name, (kind, scenario) in planned.items()}  # fmt: skip
+    if None in results.values():
+        check_writable(runs, "--runs")
     for name, (kind, scenario) in planned.items():
         kind.check(scenario, Path(runs) / name, {})
-    return planned
+    return planned, results
 
 
 def stored(campaign: Campaign, runs) -> Points:

@@ -26,12 +26,13 @@ PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 #: ``[text](target)`` and ``![alt](target)``, outside code.
 LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
 CODE = re.compile(r"```.*?```|`[^`\n]*`", re.S)
+FENCED = re.compile(r"```.*?```", re.S)
 
 
 def anchors(page: Path) -> set[str]:
-    """GitHub's anchors of the page's headings: lower case, punctuation dropped, spaces
-    as hyphens."""
-    text = CODE.sub("", page.read_text())
+    """GitHub's anchors of the page's headings (outside code blocks): lower case, the
+    text of inline code kept, punctuation dropped, spaces as hyphens."""
+    text = FENCED.sub("", page.read_text())
     heads = re.findall(r"^#+\s+(.*)$", text, re.M)
     return {re.sub(r"[^\w\- ]", "", h.strip().lower()).replace(" ", "-") for h in heads}
 

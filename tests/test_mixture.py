@@ -4,6 +4,7 @@ tests/test_subset.py and a union of many half-spaces, as a passage's failure is 
 over the places along the window."""
 
 import numpy as np
+import pandas as pd
 import pytest
 from scipy.special import ndtr, ndtri
 from test_subset import CASES, RUNS, D, assert_unbiased_with_its_scatter
@@ -89,3 +90,25 @@ def test_weights_are_the_exact_density_ratio():
 
     q = 0.3 * phi(u - mu[0]) + 0.7 * phi(u - mu[1])
     np.testing.assert_allclose(np.exp(family.log_weight(u)), phi(u) / q, rtol=1e-12)
+
+
+def test_a_threshold_below_the_median_is_answered_at_least_half_within_0_1():
+    """A threshold on the wrong side of the median (``threshold=-0.1`` of the unloading
+    rate): the fit's plain passages say "at least 0.5", their fraction with its Wilson
+    interval, as subset simulation's level 0 does; and any estimate's interval stays in
+    [0, 1] (a lognormal one reached 1.0126 at P = 0.99559)."""
+    from tmem import subset
+    from tmem.stats import wilson_interval
+    from tmem.studies import importance
+    from tmem.studies.rare_event import AT_LEAST_HALF, Settings
+
+    rng = np.random.default_rng(1)
+    plain, y = rng.normal(0.3, 0.1, 63), rng.normal(0.3, 0.1, 200)
+    samples = pd.DataFrame({"y": y, "log_weight": np.zeros_like(y)})
+    settings = Settings("unloading_rate", -0.1, 0.1, 1000, 8, None, "mixture", 200)
+    fit = {"passages": 64 + 200, "plain_y": plain}
+    answer = importance.Result(settings, 0.95, samples, fit).answer
+    assert answer.state == AT_LEAST_HALF and answer.probability == np.mean(plain > -0.1)
+    assert (answer.ci_low, answer.ci_high) == wilson_interval(63, 63, 0.95)
+    assert 0 <= answer.ci_low <= answer.probability <= answer.ci_high <= 1
+    assert subset.interval(0.99559, 0.0085, 0.95)[1] == 1.0

@@ -1,14 +1,21 @@
 """The rare-event study's contract (issue: files, resume, reproducibility, refusals,
 merging): subset simulation on the engine, in the tests' tiny shape."""
 
+import dataclasses
+import re
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 import pytest
+from omegaconf import OmegaConf
 from shapes import TINY
 
 import tmem
 from tmem import subset
+from tmem.errors import TmemError
 from tmem.scenario import Scenario
+from tmem.stats import wilson_interval
 from tmem.studies import importance, rare_event
 from tmem.studies.rare_event import AT_LEAST_HALF, ESTIMATE, Result, load_levels
 from tmem.summarise import main as summarise
@@ -103,6 +110,30 @@ def test_the_result_answers_along_its_curve(whole):
     assert result.failure.norm == pytest.approx(norms.min(), rel=1e-12)
 
 
+def test_the_readmes_python_reads_a_run_that_ended_in_a_bound(whole, monkeypatch):
+    """The README's lines on a stored run hold where no passage failed: ``failure`` is
+    None there, and the README says so."""
+    run_dir, table = whole
+    result = Result.load(run_dir)
+    beyond = dataclasses.replace(result.settings, threshold=10 * table["threshold"].iloc[-1])
+    bound = dataclasses.replace(result, settings=beyond)
+    assert bound.answer.state == "bound" and bound.failure is None
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    (code,) = [c for c in re.findall(r"```python\n(.*?)```", readme, re.S) if "Result.load" in c]
+    monkeypatch.setattr(Result, "load", classmethod(lambda cls, path: bound))
+    exec(code, {})
+
+
+def test_a_result_of_another_kind_is_named_not_read(whole, tmp_path):
+    """``Result.load`` of a plain run, or of the other method's run, says what the folder
+    holds in one line."""
+    OmegaConf.save(tmem.load_config([]), tmp_path / "config.yaml")
+    with pytest.raises(TmemError, match="not a rare-event run .* no rare_event section"):
+        Result.load(tmp_path)
+    with pytest.raises(TmemError, match="rare_event.method=subset, not mixture"):
+        importance.Result.load(whole[0])
+
+
 def test_an_interrupted_run_resumes_to_the_same_bits_on_one_thread(whole, tmp_path, monkeypatch):
     grow, calls = subset.grow_level, []
 
@@ -137,6 +168,11 @@ def test_a_threshold_below_the_median_answers_at_least_half_after_level_0(tmp_pa
     assert len(table) == 1 and answer.state == AT_LEAST_HALF == table["answer"].iloc[-1]
     assert answer.probability == result.levels[0].fraction_above(1e4) >= 0.5
     assert "at least 0.5" in answer.text(result.settings, result.confidence)
+    # Level 0 is plain Monte Carlo: its fraction's Wilson interval, within [0, 1].
+    first = result.levels[0]
+    k = int(np.count_nonzero(first.y > 1e4))
+    want = wilson_interval(k, first.n, result.confidence)
+    assert (answer.ci_low, answer.ci_high) == want and 0 <= want[0] <= want[1] <= 1
 
 
 @pytest.mark.parametrize(
@@ -167,7 +203,7 @@ def test_bad_rare_event_input_is_one_line(refused, tmp_path, override, message):
 #: The mixture method (rare_event.method=mixture) in the same shape, Gaussian amplitudes,
 #: recorded without layer profiles (frames=0: the recording draws no moving track).
 MIXTURE = [*TINY, "+study=rare_event", "speed_kmh=400", "irregularity.amplitudes=gaussian",
-           "rare_event.method=mixture", "rare_event.threshold=0.65",
+           "rare_event.method=mixture", "rare_event.threshold=0.9",
            "rare_event.samples=8"]  # fmt: skip
 
 
@@ -188,7 +224,7 @@ def test_the_mixture_method_writes_a_runs_files_and_resumes(tmp_path, capsys):
     family = importance.family_of(Scenario.from_config(tmem.load_config(MIXTURE)), result.fit)
     u = np.stack(samples["u"].to_numpy())
     np.testing.assert_allclose(samples["log_weight"], family.log_weight(u), rtol=1e-12)
-    w = np.where(samples["y"] > 0.65, np.exp(samples["log_weight"]), 0.0)
+    w = np.where(samples["y"] > 0.9, np.exp(samples["log_weight"]), 0.0)
     assert table["probability"].iloc[-1] == pytest.approx(w.mean(), rel=1e-12)
     assert table["answer"].iloc[-1] == (ESTIMATE if w.any() else importance.NO_FAILURE)
     from test_recording import read_rrd

@@ -1,6 +1,7 @@
 """Statistics across realisations: intervals that cover and shrink as they should."""
 
 import numpy as np
+import pandas as pd
 import pytest
 from scipy import stats as st
 
@@ -140,3 +141,23 @@ def test_bootstrap_in_chunks_draws_the_same_resamples(monkeypatch):
         stats.bootstrap_ci(x, confidence=CONF, n_boot=500),
         stats.wheel_load_reduction_rate(x + 9, y + 5, confidence=CONF, n_boot=BOOT),
     ) == whole
+
+
+def test_a_metric_that_cannot_be_negative_has_an_interval_that_cannot_either():
+    """A few realisations of a skewed, non-negative metric: the t-interval of the mean
+    reaches below 0, and the summary cuts it at the metric's range (a contact force is
+    never a pull; the unloading rate is at most 1); a metric without a sign by definition
+    keeps its t-interval."""
+    from tmem.scenario import Statistics
+    from tmem.study import summary_table
+
+    force = np.array([1e3, 2e3, 1.5e3, 1e3, 5e6])  # one passage far off the rest
+    rate = 1 - force / 1e3  # the unloading rate of these minima, P0 = 1 kN
+    assert stats.summary(force, 0.95)["ci_low"] < 0 and stats.summary(rate, 0.95)["ci_high"] > 1
+    rows = pd.DataFrame({"realisation": range(5), "contact_force_max": force,
+                         "unloading_rate": rate, "pad_force_max": -force})  # fmt: skip
+    table = summary_table(rows, {}, Statistics(0.95, 200, (0.6,), (10,))).set_index("metric")
+    assert table.loc["contact_force_max", "ci_low"] == 0.0
+    assert table.loc["contact_force_max", "ci_high"] == stats.summary(force, 0.95)["ci_high"]
+    assert table.loc["unloading_rate", "ci_high"] == 1.0
+    assert table.loc["pad_force_max", "ci_high"] == stats.summary(-force, 0.95)["ci_high"] > 0

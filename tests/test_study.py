@@ -413,35 +413,49 @@ def test_ray_launcher_runs_a_two_point_sweep(tmp_path):
     assert table["track.subgrade.k"].tolist() == [20e6, 60e6] and (table["n"] == 3).all()
 
 
-@pytest.mark.slow(reason="95-115 s: four studies, run twice as shards and once whole")
-def test_two_shards_merged_equal_one_run_bit_for_bit(tmp_path):
+def test_two_shards_merged_hold_one_runs_results(tmp_path, capsys):
     """One grid point split in two shards (disjoint realisation ranges, own run
-    directories), merged by ``tmem.summarise --merge``: the rows, the summary and the
-    records of one run of all realisations, bit for bit."""
+    directories), merged by ``tmem.summarise --merge``: every file of one run of all the
+    realisations, bit for bit, but the two docs/outputs.md names: ``batches/`` holds the
+    shards' batch files (the same rows), and the recording the same data (Rerun stamps
+    each chunk with the time it was written, so no two recordings share their bytes)."""
+    from test_recording import read_rrd
+
     base = [*TINY, "irregularity=chinese", "track.subgrade.k=40e6", "frames=3"]
-    whole = tmem.load_config([*base, "n_realisations=6", "record=[1,4]"])
+    whole = tmem.load_config([*base, "n_realisations=4", "record=[1]"])
     run_study(Scenario.from_config(whole), tmp_path / "one", progress=False)
-    for name, first, record in (("a", 0, 1), ("b", 3, 4)):
-        cfg = tmem.load_config([*base, "n_realisations=3", f"first_realisation={first}",
-                                f"record=[{record}]"])  # fmt: skip
+    for name, first, record in (("a", 0, "[1]"), ("b", 2, "[]")):
+        cfg = tmem.load_config([*base, "n_realisations=2", f"first_realisation={first}",
+                                f"record={record}"])  # fmt: skip
         run_study(Scenario.from_config(cfg), tmp_path / name, progress=False)
     assert sorted(pd.read_parquet(tmp_path / "b" / "realisations.parquet")["realisation"]) == [
-        3, 4, 5]  # fmt: skip
-    proc = subprocess.run([sys.executable, "-m", "tmem.summarise", "--merge", str(tmp_path / "m"),
-                           str(tmp_path / "b"), str(tmp_path / "a")],
-                          capture_output=True, text=True, timeout=300)  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
-    for name in ("realisations.parquet", "summary.parquet", "records/realisation_00004.parquet",
-                 "records/frames_00001.parquet"):  # fmt: skip
-        merged, one = (pd.read_parquet(tmp_path / d / name) for d in ("m", "one"))
-        pd.testing.assert_frame_equal(merged, one, check_exact=True)
+        2, 3]  # fmt: skip
+    merge = ["--merge", str(tmp_path / "m"), str(tmp_path / "b"), str(tmp_path / "a")]
+    assert tmem.summarise.main(merge) == 0
+    files = {d: {p.relative_to(tmp_path / d).as_posix(): p.read_bytes()
+                 for p in (tmp_path / d).rglob("*") if p.is_file()}
+             for d in ("m", "one")}  # fmt: skip
+    batches = {d: [k for k in files[d] if k.startswith("batches/")] for d in files}
+    assert (len(batches["m"]), len(batches["one"])) == (2, 1)
+    same = set(files["one"]) - {*batches["one"], "recording.rrd"}
+    assert set(files["m"]) == same | {*batches["m"], "recording.rrd"}
+    assert {k for k in same if files["m"][k] != files["one"][k]} == set()
+    rows = {d: pd.concat([pd.read_parquet(tmp_path / d / k) for k in sorted(batches[d])])
+            for d in files}  # fmt: skip
+    pd.testing.assert_frame_equal(rows["m"].reset_index(drop=True), rows["one"], check_exact=True)
+    stamps = ("rerun.controls.RowId", "RecordingInfo:start_time")
+    data = {}
+    for d in files:
+        entities = read_rrd(tmp_path / d / "recording.rrd")[0]
+        data[d] = {(e, c): v for e, cols in entities.items() for c, v in cols.items()
+                   if not c.endswith(stamps)}  # fmt: skip
+    assert data["m"] == data["one"]
     # Shards that overlap, or of another study, are refused with the reason.
-    c = tmem.load_config([*base, "n_realisations=2", "first_realisation=2", "record=[2]"])
+    c = tmem.load_config([*base, "n_realisations=2", "first_realisation=1", "record=[]"])
     run_study(Scenario.from_config(c), tmp_path / "c", progress=False)
-    bad = subprocess.run([sys.executable, "-m", "tmem.summarise", "--merge", str(tmp_path / "x"),
-                          str(tmp_path / "a"), str(tmp_path / "c")],
-                         capture_output=True, text=True, timeout=300)  # fmt: skip
-    assert bad.returncode == 2 and "overlap those of" in bad.stderr
+    capsys.readouterr()
+    bad = ["--merge", str(tmp_path / "x"), str(tmp_path / "a"), str(tmp_path / "c")]
+    assert tmem.summarise.main(bad) == 2 and "overlap those of" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
 
 

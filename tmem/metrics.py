@@ -67,6 +67,25 @@ def unit(name: str) -> str:
     return next((u for start, u in UNITS if name.startswith(start)), "")
 
 
+#: The values a metric can take by its definition, by the start of its name: ``(low,
+#: high)``, None where unbounded. A contact force is never a pull (both laws lose contact
+#: instead), so it and the unloading rate ``(P0 - min F) / P0`` are bounded, and so are
+#: magnitudes, counts and the reduction rate ``(P1 - P2) / (P1 + P2)``, ``P1 >= P2 >= 0``.
+#: A layer's largest downward deflection, a pad's largest compression and the stresses
+#: have no sign by definition (an uplift everywhere would make them negative), so their
+#: intervals are not cut.
+RANGES = (
+    ("contact_force", 0.0, None), ("unloading_rate", None, 1.0),
+    ("wheel_load_reduction_rate", 0.0, 1.0), ("carbody_acc", 0.0, None),
+    ("sperling", 0.0, None), ("unloaded", 0.0, None),
+)  # fmt: skip
+
+
+def value_range(name: str) -> tuple[float | None, float | None]:
+    """``(low, high)`` of the values metric ``name`` can take (:data:`RANGES`)."""
+    return next(((lo, hi) for start, lo, hi in RANGES if name.startswith(start)), (None, None))
+
+
 #: The designer's load metrics, in the order of the probes' groups.
 LOAD_METRICS = ("pad_force_max", "mortar_stress_max", "subgrade_stress_max")
 #: Per-car metrics (suffixed ``_car{k}`` with several cars).

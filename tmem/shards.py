@@ -6,8 +6,8 @@ drawing realisation ``i`` from the same stream as a single run would (the stream
 on the seed, the grid point and ``i`` only), so its rows are the single run's rows.
 :func:`merge` checks that the shards are of one study and disjoint, copies their
 batches and records into one run directory and writes its summary, report and
-recording: the same files, bit for bit, as one run of all the realisations.
-"""
+recording: the files of one run of all the realisations, bit for bit, but the batch
+files (the shards' own) and the recording's bytes (docs/outputs.md, "Shards merged")."""
 
 from __future__ import annotations
 

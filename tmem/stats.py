@@ -181,6 +181,7 @@ def metric_table(
     n_boot: int,
     unloading_limits,
     return_periods,
+    ranges: dict | None = None,
 ) -> list[dict]:
     """Every SPEC 7 statistic of one scenario, one dict per row of its summary.
 
@@ -191,6 +192,9 @@ def metric_table(
     ``return_level_T``). Then the wheel-load reduction rate (``mean`` = rate, bootstrap
     interval) and, per limit, the fraction of realisations with unloading rate above it
     (Wilson interval). With one realisation only ``n`` and ``mean`` are given.
+    ``ranges``: ``(low, high)`` (None: unbounded) of the values a metric can take, by
+    name: its t-interval is cut to it (the mean lies there, so coverage holds; the
+    bootstrap's interval of a mean lies there already).
     """
     out = []
     for name, values in rows.items():
@@ -199,6 +203,9 @@ def metric_table(
             out.append({"metric": name, "n": x.size, "mean": float(x[0])})
             continue
         row = {"metric": name, **summary(x, confidence)}
+        low, high = (ranges or {}).get(name, (None, None))
+        row["ci_low"] = row["ci_low"] if low is None else max(row["ci_low"], low)
+        row["ci_high"] = row["ci_high"] if high is None else min(row["ci_high"], high)
         row["boot_low"], row["boot_high"] = bootstrap_ci(x, confidence=confidence, n_boot=n_boot)
         if is_maximum(name) and x.size >= GEV_MIN_N and np.ptp(x) > 0:
             gev = gev_fit(x, return_periods)

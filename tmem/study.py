@@ -15,7 +15,7 @@ from tqdm import tqdm
 
 from tmem import stats
 from tmem.errors import ConfigError, ConvergenceError, TmemError
-from tmem.metrics import metric_names
+from tmem.metrics import metric_names, value_range
 from tmem.parameters import lane_models
 from tmem.scenario import Outputs, Scenario, Solver, Statistics
 from tmem.store import ID_COLUMNS, Store, check_compatible, existing_ancestor, metric_columns
@@ -326,6 +326,7 @@ def summary_table(rows: pd.DataFrame, point: dict, statistics: Statistics) -> pd
         n_boot=statistics.bootstrap,
         unloading_limits=list(statistics.unloading_limits),
         return_periods=list(statistics.return_periods),
+        ranges={name: value_range(name) for name in values},
     )
     return pd.DataFrame(table)
 

@@ -219,12 +219,15 @@ def estimate(levels: list[Level], t: float, p0: float) -> tuple[float, float]:
 
 
 def interval(p: float, cov: float, confidence: float) -> tuple[float, float]:
-    """A lognormal interval of ``p`` with coefficient of variation ``cov``."""
+    """A lognormal interval of ``p`` with coefficient of variation ``cov``, its upper end
+    at most 1: a probability's interval stays in [0, 1] (cutting it there keeps its
+    coverage, since P lies in [0, 1]); near 1 a plain fraction's Wilson interval is
+    the better one (:func:`tmem.stats.wilson_interval`)."""
     if not (p > 0 and np.isfinite(cov)):
         return 0.0, np.nan
     z = ndtri(0.5 + confidence / 2.0)
     s = np.sqrt(np.log1p(cov**2))
-    return p * np.exp(-z * s), p * np.exp(z * s)
+    return p * np.exp(-z * s), min(p * np.exp(z * s), 1.0)
 
 
 def exceedance_curve(levels: list[Level], p0: float, points: int = 200) -> pd.DataFrame:

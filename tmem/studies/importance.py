@@ -30,14 +30,15 @@ from tqdm import tqdm  # noqa: E402
 from tmem import design_points, mixture, subset  # noqa: E402
 from tmem.errors import ConfigError, TmemError  # noqa: E402
 from tmem.report import save_figure, write_text  # noqa: E402
+from tmem.stats import wilson_interval  # noqa: E402
 from tmem.store import (  # noqa: E402
     RESUME_FREE,
     atomic_write,
     check_compatible,
-    read_config,
     remove_temporaries,
 )
 from tmem.studies.rare_event import (  # noqa: E402
+    AT_LEAST_HALF,
     CSV_COLUMNS,
     ESTIMATE,
     FAILURE,
@@ -47,6 +48,7 @@ from tmem.studies.rare_event import (  # noqa: E402
     Settings,
     open_run,
     record_passages,
+    stored_settings,
     write_recording,
 )
 
@@ -103,7 +105,17 @@ class Result:
 
     @property
     def answer(self) -> Answer:
+        """The estimate; "at least 0.5" where half the fit's plain passages (random
+        profiles, :data:`FIT`) fail, the threshold on the wrong side of the median: their
+        fraction with its Wilson interval, as subset simulation's level 0 says it (a fit
+        stored before it kept them gives the estimate alone)."""
         s = self.settings
+        plain = self.fit.get("plain_y")
+        if plain is not None and np.mean(plain > s.t) >= 0.5:
+            k, n = int(np.count_nonzero(plain > s.t)), len(plain)
+            lo, hi = wilson_interval(k, n, self.confidence)
+            cov = float(np.sqrt((n - k) / (k * n)))
+            return Answer(s.threshold, AT_LEAST_HALF, k / n, cov, lo, hi, self.evaluations)
         p, cov = mixture.estimate(self.samples["y"], self.samples["log_weight"], s.t)
         if p == 0.0:
             return Answer(s.threshold, NO_FAILURE, 0.0, np.inf, 0.0, np.nan, self.evaluations)
@@ -138,12 +150,11 @@ class Result:
     @classmethod
     def load(cls, run_dir) -> Result:
         run_dir = Path(run_dir)
-        config = read_config(run_dir)
+        settings, confidence = stored_settings(run_dir, "mixture")
         samples, fit = _stored(run_dir)
         if samples is None or fit is None:
             raise TmemError(f"{run_dir}: no sample of a mixture run")
-        return cls(Settings.stored(config), float(config["statistics"]["confidence"]),
-                   samples, fit)  # fmt: skip
+        return cls(settings, confidence, samples, fit)
 
     def row(self) -> dict:
         a = self.answer
@@ -197,13 +208,14 @@ def fit_family(scenario, evaluate: Evaluator, settings: Settings, progress: bool
     u = np.vstack([np.zeros((1, bins.dimension)), irr.normals(evaluate.span[1], seed, range(FIT))])
     size = evaluate.runner.batch_size
     runner = BatchRunner(scenario, size, seed)
-    records = []
+    records, plain = [], []
     with tqdm(total=len(u), unit="passage", desc="fit", disable=not progress) as bar:
         for first in range(0, len(u), size):
             labels = list(range(first, min(first + size, len(u))))
             runner.record = labels
             out = runner.run_profiles(labels, evaluate.profiles(u[labels]))
             records += [out.records[i] for i in labels]
+            plain += [settings.sign * m[settings.metric] for m in out.metrics]
             bar.update(len(labels))
     model = scenario.model
     static = records[0].static_contact_force
@@ -231,7 +243,8 @@ def fit_family(scenario, evaluate: Evaluator, settings: Settings, progress: bool
     scale = design_points.scales(SCALES, y, limit)
     return {"h": h, "residual": residual, "places": places, "static": static, "smooth": smooth,
             "beta": beta.min(axis=0), "scale": scale, "limit": np.float64(limit),
-            "passages": np.int64(len(u) + len(trial)), "scale_y": y}  # fmt: skip
+            "passages": np.int64(len(u) + len(trial)), "scale_y": y,
+            "plain_y": np.array(plain[1:])}  # fmt: skip
 
 
 def family_of(scenario, fit: dict) -> mixture.Family:

@@ -182,8 +182,9 @@ class Settings:
 class Answer:
     """``P(metric beyond threshold)`` per passage in one of three states (``ESTIMATE``,
     ``BOUND``: ``probability`` NaN, ``ci_low`` 0 and ``ci_high`` the upper bound,
-    ``AT_LEAST_HALF``: level 0's plain estimate, >= 0.5), with its CoV and interval at
-    the run's confidence, and the evaluations it took."""
+    ``AT_LEAST_HALF``: an estimate >= 0.5, level 0's plain fraction with its Wilson
+    interval or the mixture's), with its CoV and interval (within [0, 1]) at the run's
+    confidence, and the evaluations it took."""
 
     threshold: float
     state: str
@@ -207,9 +208,28 @@ class Answer:
         if self.state == AT_LEAST_HALF:
             text += (
                 f": at least 0.5, the threshold is on the wrong side of the median of "
-                f"{settings.metric} (level 0's plain estimate; a plain study answers it)"
+                f"{settings.metric} (a plain study answers it)"
             )
         return text
+
+
+def stored_settings(run_dir, method: str) -> tuple[Settings, float]:
+    """The settings and the confidence of the rare-event run of ``method`` stored in
+    ``run_dir``; a :class:`TmemError` that says what the folder holds where it is not
+    one."""
+    config = read_config(run_dir)
+    if config.get(SECTION) is None:
+        raise TmemError(
+            f"{run_dir}: not a rare-event run (its config.yaml has no {SECTION} section); "
+            "tmem.studies.of_run(RUN).load(RUN) reads a run of any kind"
+        )
+    stored = config[SECTION].get("method", "subset")
+    if stored != method:
+        raise TmemError(
+            f"{run_dir}: a run of rare_event.method={stored}, not {method}; "
+            "tmem.studies.rare_event.load(RUN) reads either method's"
+        )
+    return Settings.stored(config), float(config["statistics"]["confidence"])
 
 
 @dataclass(frozen=True)
@@ -376,7 +396,9 @@ class Result:
         evaluations = sum(len(lv.evaluations) for lv in levels)
         p, cov = subset.estimate(levels, t, s.p0)
         lo, hi = subset.interval(p, cov, conf)
-        if self.levels[0].fraction_above(t) >= 0.5:
+        first = self.levels[0]
+        if first.fraction_above(t) >= 0.5:  # level 0 is plain Monte Carlo: Wilson's
+            lo, hi = wilson_interval(int(np.count_nonzero(first.y > t)), first.n, conf)
             return Answer(threshold, AT_LEAST_HALF, p, cov, lo, hi, evaluations)
         if subset.reached(levels[-1], t, s.p0):
             return Answer(threshold, ESTIMATE, p, cov, lo, hi, evaluations)
@@ -417,7 +439,8 @@ class Result:
 
     @property
     def failure(self) -> Failure | None:
-        """The evaluated failure (beyond the threshold) of smallest ``|u|``, or None."""
+        """The evaluated failure (beyond the threshold) of smallest ``|u|``; None where no
+        evaluated passage failed (a run that ended in a bound may have none)."""
         best = None
         for lv in self.levels:
             fails = np.flatnonzero(lv.evaluations["y"].to_numpy() > self.settings.t)
@@ -465,13 +488,12 @@ class Result:
 
     @classmethod
     def load(cls, run_dir) -> Result:
-        """The result of the run stored in ``run_dir`` (its config and levels)."""
-        config = read_config(run_dir)
-        settings = Settings.stored(config)
+        """The result of the subset run stored in ``run_dir`` (its config and levels)."""
+        settings, confidence = stored_settings(run_dir, "subset")
         levels = answering(load_levels(Path(run_dir)), settings.t, settings.p0)
         if not levels:
             raise TmemError(f"{run_dir}: no finished level of a rare-event run")
-        return cls(settings, float(config["statistics"]["confidence"]), tuple(levels))
+        return cls(settings, confidence, tuple(levels))
 
     def row(self) -> dict:
         """The answer as a point's columns in a campaign's table."""

@@ -147,7 +147,7 @@ def simulate(cfg: DictConfig | Scenario, realisation: int = 0, irregularity=None
     random stream ``(cfg.seed, realisation)``, with its own values of any uncertain key.
     """
     from tmem.parameters import lane_models
-    from tmem.study import batched_engine, newton_keys, reference_engine
+    from tmem.study import batched_engine, check_physical, newton_keys, reference_engine
 
     scenario = _scenario(cfg)
     if irregularity is None:
@@ -156,11 +156,13 @@ def simulate(cfg: DictConfig | Scenario, realisation: int = 0, irregularity=None
     models = None if own is None else lane_models(scenario, own, 1)
     with newton_keys(scenario.solver):
         if scenario.engine == "reference" or not _is_sampled(irregularity):
-            return reference_engine(scenario, None if models is None else models[0]).run(
-                irregularity
-            )
-        engine = batched_engine(scenario, 1, [realisation], irregularity, models)
-        return engine.run([realisation], [irregularity]).records[realisation]
+            engine = reference_engine(scenario, None if models is None else models[0])
+            result = engine.run(irregularity)
+        else:
+            engine = batched_engine(scenario, 1, [realisation], irregularity, models)
+            result = engine.run([realisation], [irregularity]).records[realisation]
+    check_physical(scenario, [realisation], [result.metrics], own)
+    return result
 
 
 def simulate_batch(cfg: DictConfig | Scenario, realisations, parameters=None):

@@ -223,3 +223,31 @@ def metric_names(n_wheels: int, n_cars: int) -> list[str]:
     r = Reductions(np.zeros(3), ones, ones, np.zeros(n_wheels, int), 0, cars, cars,
                    np.zeros(len(LOAD_METRICS)), np.ones((64, len(cars))), 1)  # fmt: skip
     return list(metrics_from_reductions(r, ones, 1.0))
+
+
+#: A realisation's state beyond these is outside what the model describes (a slab track
+#: deflects millimetres; a wheel-rail force of 100 static wheel loads would break the
+#: rail): its numbers come from an input the discretisation does not resolve.
+PHYSICAL_DEFLECTION = 0.1  # m
+PHYSICAL_LOAD_FACTOR = 100.0
+#: The forces checked against the static load: the wheels' and the pads'.
+FORCE_METRICS = ("contact_force_max", "pad_force_max")
+
+
+def unphysical(metrics: dict, static_load: float) -> list[str]:
+    """The values of one realisation's ``metrics`` beyond physical bounds, as text: any
+    not finite, a layer's deflection over :data:`PHYSICAL_DEFLECTION`, a force over
+    :data:`PHYSICAL_LOAD_FACTOR` times ``static_load`` (N, the mean static wheel
+    load); empty where the state is physical."""
+    limit = PHYSICAL_LOAD_FACTOR * static_load
+    bad = [f"{k} = {v}" for k, v in metrics.items() if not np.isfinite(v)]
+    for name in LAYER_METRICS:
+        v = metrics.get(name, 0.0)
+        if np.isfinite(v) and abs(v) > PHYSICAL_DEFLECTION:
+            bad.append(f"{name} = {v:.3g} m (over {PHYSICAL_DEFLECTION:g} m)")
+    for name in FORCE_METRICS:
+        v = metrics.get(name, 0.0)
+        if np.isfinite(v) and abs(v) > limit:
+            bad.append(f"{name} = {v:.3g} N (over {PHYSICAL_LOAD_FACTOR:g} static wheel loads, "
+                       f"{limit:.3g} N)")  # fmt: skip
+    return bad

@@ -15,7 +15,7 @@ from tqdm import tqdm
 
 from tmem import stats
 from tmem.errors import ConfigError, ConvergenceError, TmemError
-from tmem.metrics import metric_names, value_range
+from tmem.metrics import metric_names, unphysical, value_range
 from tmem.parameters import lane_models
 from tmem.scenario import Outputs, Scenario, Solver, Statistics
 from tmem.store import ID_COLUMNS, Store, check_compatible, existing_ancestor, metric_columns
@@ -161,26 +161,31 @@ class BatchRunner:
         table = self.parameters(realisations)
         if models is None and table is not None:
             models = lane_models(self.scenario, table, len(realisations))
-        return self.run_profiles(realisations, profiles, models)
+        return self.run_profiles(realisations, profiles, models, inputs=table)
 
     def parameters(self, realisations):
         """The realisations' own values of the uncertain keys (None: none uncertain)."""
         return self.scenario.parameters(self.seed, realisations)
 
-    def run_profiles(self, labels, profiles, models=None, per_block=False):
+    def run_profiles(self, labels, profiles, models=None, per_block=False, inputs=None):
         """Integrate up to ``batch_size`` realisations on the given ``profiles``
         (:class:`~tmem.irregularity.Profile`), named ``labels`` (those in ``record`` are
         recorded); ``models``: each realisation's own model (its own parameters,
         :func:`tmem.parameters.lane_models`), or None for the scenario's; ``per_block``:
-        the models are a block's each (see :func:`batched_engine`)."""
+        the models are a block's each (see :func:`batched_engine`). A realisation whose
+        state left physical bounds is refused (:func:`check_physical`; ``inputs``: the
+        realisations' own values, a table, to name them)."""
         labels = [int(r) for r in labels]
         with newton_keys(self.scenario.solver):
             if self.scenario.engine == "reference":
-                return self._run_reference(labels, profiles, models)
-            engine = batched_engine(
-                self.scenario, self.batch_size, self.record, profiles[0], models, per_block
-            )
-            return engine.run(labels, profiles)
+                out = self._run_reference(labels, profiles, models)
+            else:
+                engine = batched_engine(
+                    self.scenario, self.batch_size, self.record, profiles[0], models, per_block
+                )
+                out = engine.run(labels, profiles)
+        check_physical(self.scenario, labels, out.metrics, inputs)
+        return out
 
     def run_all(self, realisations, models=None):
         """Any number of realisations, in batches: one :class:`BatchOutput`."""
@@ -237,6 +242,26 @@ class BatchRunner:
         model = self.scenario.model
         inputs = [u.key for u in self.scenario.uncertain]
         return [*point, *ID_COLUMNS, *inputs, *metric_names(model.n_wheels, model.n_cars)]
+
+
+def check_physical(scenario: Scenario, labels, metrics, inputs=None) -> None:
+    """Refuse the first realisation (of ``labels``, with its ``metrics``) whose state
+    left physical bounds (:func:`tmem.metrics.unphysical`), in one line that names it,
+    the values beyond and its own inputs (``inputs``: a table of them, or None)."""
+    model = scenario.model
+    static = -model.f_static.sum() / max(len(model.wheel_positions), 1)
+    for i, (label, m) in enumerate(zip(labels, metrics)):
+        bad = unphysical(m, static)
+        if not bad:
+            continue
+        own = "" if inputs is None else ", ".join(
+            f"{k} = {v:.4g}" for k, v in inputs.iloc[i].items()
+        )  # fmt: skip
+        raise TmemError(
+            f"realisation {label}{f' ({own})' if own else ''} left the model's physical "
+            f"bounds: {'; '.join(bad)}. The discretisation does not resolve these inputs: "
+            "keep them in the ranges of docs/configuration.md"
+        )
 
 
 def check_capacity(scenario: Scenario, run_dir, n_columns: int) -> None:

@@ -44,7 +44,7 @@ CASES = [
     (["vehicle.cars=40"], "vehicle.cars=40", "in 1..16"),
     (["vehicle.cars=2", "vehicle.car_length=15"], "vehicle.car_length=15.0",
      "must exceed the car's wheel span 2 (lb + lw) = 19.875 m"),
-    (["vehicle.coupler_k=-1"], "vehicle.coupler_k=-1.0", ">= 0 (N/m)"),
+    (["vehicle.coupler_k=-1"], "vehicle.coupler_k=-1.0", "must be in [0, 1e+16] (N/m)"),
     (["track.mesh.margin=0.5"], "track.mesh.margin=0.5", ">= 1 (m)"),
     (["vehicle.cars=3", "track.mesh.length=60"], "track.mesh.length=60.0",
      "shorter than the vehicle (wheels span 68.225 m about r = 0): must be >= 70.225 m"),
@@ -58,6 +58,12 @@ CASES = [
     (["simulation.x_start=inf"], "simulation.x_start=inf", "must be a finite number (m)"),
     (["track.pad.k=1e30"], "track.pad.k=1e+30", "must be in (0, 1e+16] (N/m per pad)"),
     (["track.subgrade.c=1e30"], "track.subgrade.c=1e+30", "must be in [0, 1e+12]"),
+    # A damping whose relaxation tail the domain does not hold (track.pad.c: test_pad_passing).
+    (["track.subgrade.c=1e9"], "track.subgrade.c=1000000000.0", "must be <= 3.4e+06 N s/m per "
+     "metre at 200 km/h: its relaxation length c V / k would exceed the 2.9 m"),
+    # Suspensions, like supports, in what double precision resolves (Newton fails beyond).
+    (["vehicle.kp=1e20"], "vehicle.kp=1e+20", "must be in (0, 1e+16] (N/m)"),
+    (["vehicle.cs=1e16"], "vehicle.cs=1e+16", "must be in [0, 1e+12] (N s/m)"),
     (["track.rail.E=1e40"], "track: the critical speed", "outside its physical range"),
     (["record=[99999]"], "record=[99999]", "each must be a realisation of the study, 0..511"),
     (["record=[-1]"], "record=[-1]", "0..511"),

@@ -152,6 +152,14 @@ def build(c: TmemConfig) -> tuple[Model, Plan]:
         if contact is not None
         else Model(track, loads=body)
     )
+    for name, (c_max, why) in model.damping_limits(V).items():
+        value = getattr(c.track, name).c
+        if value > c_max:
+            unit = "N s/m per pad" if name == "pad" else "N s/m per metre"
+            raise ConfigError(
+                f"track.{name}.c", value, f"must be <= {c_max:.3g} {unit} at "
+                f"{c.speed_kmh:g} km/h: {why} (docs/configuration.md, valid ranges)",
+            )  # fmt: skip
     s = c.simulation
     plan = Plan.build(V, params.pad_spacing, c.solver.dt_max, s.lead_in, s.travel, s.ramp,
                       params.discrete_pads, c.solver.steps_per_pad)  # fmt: skip

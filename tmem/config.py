@@ -36,11 +36,16 @@ MAX_PHASES = 1000
 #: ten steps a period): a plan that needs a longer one to hold its pad phases is refused
 #: for its speed, not for its step.
 DT_RESOLVED = 1e-3
-#: Stiffest and most damped support accepted (per pad, or per metre for mortar and
-#: subgrade). Real supports stay below 1e10 N/m and 1e6 N s/m (thesis ranges: 20-1300
-#: MN/m, 20-130 kN s/m); the tests take 1e15 N/m as rigid. Beyond these bounds the
-#: support swamps the rail in double precision: the critical speed drifts by 0.15 % at
-#: 1e20 N/m and is lost at 1e30 (and the time integration with it).
+#: Stiffest and most damped support (per pad, or per metre for mortar and subgrade) and
+#: suspension, coupler or linear contact accepted. Real ones stay below 1e10 N/m and
+#: 1e6 N s/m (thesis ranges: 20-1300 MN/m, 20-130 kN s/m); the tests take 1e15 N/m as
+#: rigid. Below these bounds a spring or damper too stiff for the time step acts as a
+#: rigid link (average-acceleration Newmark is unconditionally stable): a primary
+#: suspension of 1e15 N/m and one of 1e12 N s/m give the same passage to 1e-7. Beyond
+#: them it swamps the rail in double precision: the critical speed drifts by 0.15 % at
+#: 1e20 N/m and is lost at 1e30, and Newton fails at a primary of 1e20 N/m or 1e16 N s/m.
+#: A discrete pad's damping has a tighter, speed-dependent bound, checked where the
+#: model is built (:data:`tmem.model.track.PAD_DAMPING_GAIN`).
 SUPPORT_K_MAX = 1e16
 SUPPORT_C_MAX = 1e12
 #: Largest base seed: seeds are stored as 64-bit integers.
@@ -182,7 +187,7 @@ class ContactConfig:
     law: str = one_of("hertz", "linear")
     tread: str = one_of(*TREADS)
     radius: float = positive("m")
-    kc: float = positive("N/m")
+    kc: float = positive("N/m", high=SUPPORT_K_MAX)
 
 
 @dataclass
@@ -193,16 +198,16 @@ class HalfCarConfig:
     mb: float = positive("kg")
     Jb: float = positive("kg m^2")
     mw: float = positive("kg")
-    kp: float = positive("N/m")
-    cp: float = nonnegative("N s/m")
-    ks: float = positive("N/m")
-    cs: float = nonnegative("N s/m")
+    kp: float = positive("N/m", high=SUPPORT_K_MAX)
+    cp: float = nonnegative("N s/m", high=SUPPORT_C_MAX)
+    ks: float = positive("N/m", high=SUPPORT_K_MAX)
+    cs: float = nonnegative("N s/m", high=SUPPORT_C_MAX)
     lw: float = positive("m")
     lb: float = positive("m")
     cars: int = count(1, MAX_CARS)
     car_length: float = positive("m")
-    coupler_k: float = nonnegative("N/m")
-    coupler_c: float = nonnegative("N s/m")
+    coupler_k: float = nonnegative("N/m", high=SUPPORT_K_MAX)
+    coupler_c: float = nonnegative("N s/m", high=SUPPORT_C_MAX)
     contact: ContactConfig = MISSING
 
 

@@ -81,9 +81,27 @@ def checked_table(scenario, parameters, n: int) -> pd.DataFrame:
             except ConfigError as err:
                 raise ConfigError(key, float(value), f"{err.valid} (parameters row {i})") from None
     softest = {k: table[k].min() for k in table.columns if k.startswith("track.")}
-    check_critical_speed(scenario.model.track.params, scenario.plan.speed, softest,
-                         "parameters: ", "its lowest")  # fmt: skip
+    model, speed = scenario.model, scenario.plan.speed
+    check_critical_speed(model.track.params, speed, softest, "parameters: ", "its lowest")
+    largest = {k: table[k].max() for k in table.columns if k.startswith("track.") and
+               k.endswith(".c")}  # fmt: skip
+    check_damping(model, speed, largest, "parameters: ", "its largest")
     return table
+
+
+def check_damping(model, speed: float, largest: dict, prefix: str, where: str) -> None:
+    """Refuse supports' dampings whose ``largest`` values (``track.NAME.c`` -> N s/m) the
+    moving mesh does not resolve at ``speed`` (m/s, :meth:`tmem.model.Model.damping_limits`);
+    the error names each key after ``prefix`` and says ``where`` the value lies."""
+    limits = model.damping_limits(speed)
+    for key, value in largest.items():
+        c_max, why = limits[key.split(".")[1]]
+        if value > c_max:
+            raise ConfigError(
+                f"{prefix}{key}", float(value),
+                f"at {where} it exceeds {c_max:.3g} N s/m, the most the moving mesh resolves "
+                f"at {speed * 3.6:g} km/h: {why} (docs/configuration.md, valid ranges)",
+            )  # fmt: skip
 
 
 def check_critical_speed(params, speed: float, softest: dict, prefix: str, where: str) -> None:

@@ -32,12 +32,13 @@ from tmem.errors import ConfigError, TmemError
 from tmem.grid import stream_seed
 from tmem.irregularity import MeasuredIrregularity, RandomIrregularity
 from tmem.model import Model
-from tmem.parameters import check_critical_speed
+from tmem.parameters import check_critical_speed, check_damping
 from tmem.solve.plan import Plan
 from tmem.uncertain import Uncertain, draw, parse
 
-#: A law's quantile the gate checks against the critical speed (a draw below it: one in
-#: 1e9 realisations, each refused on its own when its batch is built).
+#: A law's quantile the gate checks against the critical speed, and one less its
+#: largest against the pad damping the mesh resolves (a draw beyond: one in 1e9
+#: realisations, each refused on its own when its batch is built).
 SOFTEST_QUANTILE = 1e-9
 
 
@@ -157,6 +158,10 @@ class Scenario:
         if softest:  # (the nominal track's the build checked)
             check_critical_speed(model.track.params, plan.speed, softest, "uncertain.",
                                  f"its {SOFTEST_QUANTILE:g} quantile")  # fmt: skip
+        largest = {u.key: float(u.distribution.ppf(1 - SOFTEST_QUANTILE)) for u in uncertain
+                   if u.key.startswith("track.") and u.key.endswith(".c")}  # fmt: skip
+        check_damping(model, plan.speed, largest, "uncertain.",
+                      f"its 1 - {SOFTEST_QUANTILE:g} quantile")  # fmt: skip
         scenario = cls(
             model=model,
             plan=plan,

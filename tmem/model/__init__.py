@@ -9,6 +9,7 @@ down by ``F_j``. With ``b_j = e_rail_j - e_wheel_j`` the compression is
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,6 +20,10 @@ from tmem.model.track import Track
 from tmem.model.vehicle import MovingLoads, Vehicle
 
 __all__ = ["Model"]
+
+#: Largest share of a support's relaxation tail the domain's fixed rear end may cut: the
+#: 0.1 % by which doubling the margins may change the peak contact force (SPEC 2.1).
+TAIL_CUT = 1e-3
 
 
 @dataclass
@@ -60,6 +65,37 @@ class Model:
         """Moving-frame positions ``r`` (m) of the wheels or loads."""
         src = self.vehicle.wheel_positions if self.vehicle is not None else self.loads.positions
         return np.asarray(src, dtype=float)
+
+    def damping_limits(self, speed: float) -> dict[str, tuple[float, str]]:
+        """``{support: (c_max, why)}``: the largest damping of ``pad`` (N s/m per pad),
+        ``mortar`` and ``subgrade`` (per metre) the moving mesh resolves at ``speed``
+        (m/s), and the reason, the smaller of two bounds (docs/configuration.md):
+
+        - the domain: behind a wheel a support relaxes over ``l = c V / k`` (a Kelvin
+          support's ``exp(-t k / c)``, the beams only shortening it), so its tail is
+          cut by the fixed rear end, ``d`` behind the rearmost wheel, by
+          ``exp(-d / l)``: at most :data:`TAIL_CUT` (SPEC 2.1's 0.1 % of the domain)
+          wants ``c <= k d / (V ln(1 / TAIL_CUT))``;
+        - a discrete pad on a Timoshenko rail: ``c <= PAD_DAMPING_GAIN kappa G A / V``
+          (:meth:`~tmem.model.track.TrackParams.pad_damping_limit`)."""
+        params = self.track.params
+        rear = float(self.wheel_positions.min() - self.track.nodes[0])
+        most = rear / (speed * math.log(1 / TAIL_CUT))  # s: c / k at most
+        domain = (
+            f"its relaxation length c V / k would exceed the {most * speed:.3g} m the "
+            f"domain resolves behind the rear wheel; a longer track.mesh.length takes more"
+        )
+        limits = {}
+        for name in ("pad", "mortar", "subgrade"):
+            limits[name] = (most * getattr(params, name).k, domain)
+        shear = params.pad_damping_limit(speed)
+        if shear < limits["pad"][0]:
+            limits["pad"] = (
+                shear,
+                "beyond, the discrete pads' damping outweighs the rail's "
+                "shear stiffness and the moving mesh does not resolve it",
+            )
+        return limits
 
     @property
     def n_cars(self) -> int:

@@ -10,6 +10,7 @@ Time enters ``C`` and ``K`` only through the pad positions
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,6 +30,20 @@ class Support:
     c: float
 
 
+#: Largest gain ``c V / (kappa G A)`` of a discrete pad's damping ``c`` on a Timoshenko
+#: rail that the moving mesh resolves (docs/configuration.md, "Valid ranges"): the
+#: pad's convective force ``-c V y'`` acts on the rail's slope, which holds the shear
+#: strain of the element the pad is in, so a pad feeds back through the rail's shear
+#: stiffness ``kappa G A``, and that strain jumps each time the pad crosses a node.
+#: Measured on the default mesh, at 200 and 350 km/h alike: a smooth passage stays
+#: bounded up to a gain of 2.8 and grows without bound at 4.4; up to a gain of 1 its
+#: contact force extremes are within 2.1 % of a mesh with half the fine and a quarter of
+#: the coarse elements (the pad-passing error of SPEC 2.1, which grows with the damping
+#: that stiffens the pads: 0.3 % at the default), at 2 within 4.7 %. An Euler-Bernoulli
+#: rail, with no shear strain, stays bounded at any damping.
+PAD_DAMPING_GAIN = 1.0
+
+
 @dataclass(frozen=True)
 class TrackParams:
     """Physical description of the track (SI)."""
@@ -44,6 +59,15 @@ class TrackParams:
     fixed_ends: bool = True
     mortar_width: float = 1.275
     subgrade_width: float = 1.625
+
+    def pad_damping_limit(self, speed: float) -> float:
+        """Largest pad damping (N s/m per pad) the moving mesh resolves at ``speed``
+        (m/s): :data:`PAD_DAMPING_GAIN` ``kappa G A / V`` of the rail for discrete pads
+        on a Timoshenko rail; unbounded for smeared pads or an Euler-Bernoulli rail."""
+        r = self.rail
+        if not self.discrete_pads or r.euler_bernoulli:
+            return math.inf
+        return PAD_DAMPING_GAIN * r.kappa * r.G * r.area / speed
 
     @property
     def sections(self) -> tuple[Section, Section, Section]:

@@ -55,11 +55,11 @@ def test_every_relative_link_resolves(page):
             assert anchor in anchors(file), f"{page.name}: {target}: no such heading"
 
 
-def readme_commands() -> list[list[str]]:
-    """The argument lists of every ``python -m tmem.X ...`` in README.md, in code blocks
-    or inline code, one per command (``&&`` chains split, comments dropped)."""
+def readme_commands(page: Path = ROOT / "README.md") -> list[list[str]]:
+    """The argument lists of every ``python -m tmem.X ...`` in ``page`` (README.md), in
+    code blocks or inline code, one per command (``&&`` chains split, comments dropped)."""
     out = []
-    for code in CODE.findall((ROOT / "README.md").read_text()):
+    for code in CODE.findall(page.read_text()):
         for line in code.strip("`").splitlines():
             for part in line.split("&&"):
                 if "python -m tmem." not in part:
@@ -71,6 +71,8 @@ def readme_commands() -> list[list[str]]:
 
 
 COMMANDS = readme_commands()
+#: ... and those of the study kinds' page, which the README's tasks link.
+DOC_COMMANDS = readme_commands(ROOT / "docs" / "studies.md")
 
 
 def grid_points(argv: list[str]) -> list[list[str]]:
@@ -97,7 +99,7 @@ def test_the_readme_shows_every_command():
     assert shown == {"tmem.experiment", "tmem.sensitivity", "tmem.summarise", "tmem.campaign"}
 
 
-@pytest.mark.parametrize("argv", COMMANDS, ids=" ".join)
+@pytest.mark.parametrize("argv", COMMANDS + DOC_COMMANDS, ids=" ".join)
 def test_readme_command_composes(argv):
     module, args = argv[0], argv[1:]
     if module == "tmem.summarise":

@@ -112,3 +112,29 @@ def test_a_threshold_below_the_median_is_answered_at_least_half_within_0_1():
     assert (answer.ci_low, answer.ci_high) == wilson_interval(63, 63, 0.95)
     assert 0 <= answer.ci_low <= answer.probability <= answer.ci_high <= 1
     assert subset.interval(0.99559, 0.0085, 0.95)[1] == 1.0
+
+
+def test_the_fit_in_blocks_is_one_least_squares_of_all_rows(monkeypatch):
+    """The frequency response fitted block by block (a tall-skinny QR, memory bounded)
+    equals LAPACK's least squares of all the rows at once (``np.linalg.lstsq``) to
+    round-off, and recovers the response of a linear model from noisy passages."""
+    from tmem import design_points as dp
+
+    rng = np.random.default_rng(3)
+    bins = dp.Bins(np.linspace(0.01, 0.4, 30), rng.uniform(1e-4, 1e-3, 30), 2.0)
+    h_true = rng.normal(0, 1e8, (2, 30)) + 1j * rng.normal(0, 1e8, (2, 30))
+    u = rng.standard_normal((7, 60))
+    x = np.sort(rng.uniform(0, 60, (7, 900, 2)), axis=1)
+    rows = [[dp._regressors(bins, u[p], x[p, :, w]) for p in range(7)] for w in range(2)]
+    coef_true = np.concatenate([h_true.real, h_true.imag], axis=1)
+    force = np.stack([np.stack([rows[w][p] @ coef_true[w] for w in range(2)], axis=1)
+                      for p in range(7)]) + rng.normal(0, 50.0, (7, 900, 2))  # fmt: skip
+    monkeypatch.setattr(dp, "FIT_ROWS", 100)  # 9 blocks a passage
+    h, residual = dp.frequency_response(bins, u, x, force)
+    for w in range(2):
+        a, b = np.vstack(rows[w]), force[:, :, w].ravel()
+        coef = np.linalg.lstsq(a, b, rcond=None)[0]
+        np.testing.assert_allclose(h[w], coef[:30] + 1j * coef[30:], rtol=1e-9)
+        misfit = np.sqrt(np.mean((a @ coef - b) ** 2) / np.mean(b**2))
+        assert residual[w] == pytest.approx(misfit, rel=1e-9)
+        np.testing.assert_allclose(h[w], h_true[w], rtol=0.05)

@@ -25,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import solve_triangular
 from scipy.special import ndtr
 
 from tmem.mixture import Family
@@ -57,19 +58,38 @@ def _regressors(bins: Bins, u: np.ndarray, x: np.ndarray) -> np.ndarray:
     return np.hstack([xi * c + eta * s, eta * c - xi * s])
 
 
+#: Rows of one wheel's least-squares problem held at once (:func:`frequency_response`),
+#: at least four times its unknowns: 4096 rows of the default window's 508 unknowns are
+#: 17 MB, and the fit's memory no longer grows with the window's length and passages.
+FIT_ROWS = 4096
+
+
 def frequency_response(bins: Bins, u: np.ndarray, x: np.ndarray, force: np.ndarray):
     """``(H[wheels, bins], residual)``: each wheel's complex response (N/m) fitted to the
     passages with normals ``u[R, d]``, the wheels' ground places ``x[R, n_t, wheels]``
     (m) and their force deviations from static ``force[R, n_t, wheels]`` (N); the
-    residual is the rms misfit over the rms force, per wheel."""
-    n_wheels = force.shape[2]
+    residual is the rms misfit over the rms force, per wheel.
+
+    The least squares runs on blocks of :data:`FIT_ROWS` rows (or four times the
+    unknowns): each block's QR with the ``R`` of the blocks before, the force as one more
+    column, so ``R``'s last diagonal is the misfit's norm (a tall-skinny QR, as backward
+    stable as one QR of all the rows; LAPACK's own least squares held all of them, 7.8 GB
+    on the default window)."""
+    n_wheels, d = force.shape[2], bins.dimension
+    rows = max(FIT_ROWS, 4 * (d + 1))
     h, residual = np.zeros((n_wheels, len(bins.f)), complex), np.zeros(n_wheels)
     for w in range(n_wheels):
-        a = np.vstack([_regressors(bins, u[r], x[r, :, w]) for r in range(len(u))])
-        b = force[:, :, w].ravel()
-        coef = np.linalg.lstsq(a, b, rcond=None)[0]
+        r, squares = np.zeros((0, d + 1)), 0.0
+        for p in range(len(u)):
+            for first in range(0, x.shape[1], rows):
+                b = force[p, first : first + rows, w]
+                a = _regressors(bins, u[p], x[p, first : first + rows, w])
+                r = np.linalg.qr(np.vstack([r, np.column_stack([a, b])]), mode="r")
+                squares += float(b @ b)
+        coef = solve_triangular(r[:d, :d], r[:d, d])
         h[w] = coef[: len(bins.f)] + 1j * coef[len(bins.f) :]
-        residual[w] = np.sqrt(np.mean((a @ coef - b) ** 2) / np.mean(b**2))
+        misfit = abs(r[d, d]) if len(r) > d else 0.0
+        residual[w] = misfit / np.sqrt(squares)
     return h, residual
 
 

@@ -208,25 +208,28 @@ def fit_family(scenario, evaluate: Evaluator, settings: Settings, progress: bool
     u = np.vstack([np.zeros((1, bins.dimension)), irr.normals(evaluate.span[1], seed, range(FIT))])
     size = evaluate.runner.batch_size
     runner = BatchRunner(scenario, size, seed)
-    records, plain = [], []
+    forces, plain = [], []  # each passage's contact forces only, not its whole record
     with tqdm(total=len(u), unit="passage", desc="fit", disable=not progress) as bar:
         for first in range(0, len(u), size):
             labels = list(range(first, min(first + size, len(u))))
             runner.record = labels
             out = runner.run_profiles(labels, evaluate.profiles(u[labels]))
-            records += [out.records[i] for i in labels]
+            forces += [out.records[i].contact_force for i in labels]
             plain += [settings.sign * m[settings.metric] for m in out.metrics]
+            if first == 0:
+                t, static = out.records[0].t, out.records[0].static_contact_force
             bar.update(len(labels))
     model = scenario.model
-    static = records[0].static_contact_force
-    x = np.stack([model.track.x_start + scenario.plan.speed * rec.t[:, None]
-                  + model.wheel_positions[None, :] for rec in records])  # fmt: skip
-    force = np.stack([rec.contact_force - records[0].contact_force for rec in records])
-    h, residual = design_points.frequency_response(bins, u[1:], x[1:], force[1:])
+    # Every passage's wheels pass the same places: one array, seen as each passage's.
+    x = model.track.x_start + scenario.plan.speed * t[:, None] + model.wheel_positions[None, :]
+    force = np.stack(forces[1:]) - forces[0]
+    h, residual = design_points.frequency_response(
+        bins, u[1:], np.broadcast_to(x, force.shape), force
+    )
     # The places: every irregularity.dx of the wheels' travel over the window.
     every = max(int(round(irr.dx / (scenario.plan.speed * scenario.plan.dt))), 1)
-    places = x[0][::every]
-    smooth = ((static - records[0].contact_force) / static)[::every]
+    places = x[::every]
+    smooth = ((static - forces[0]) / static)[::every]
     limit = settings.t
     linear = design_points.family(bins, h, places, static, smooth, limit)
     g = -design_points.gradients(bins, h, places) / static[None, :, None]

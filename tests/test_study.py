@@ -421,10 +421,11 @@ def test_two_shards_merged_hold_one_runs_results(tmp_path, capsys):
     each chunk with the time it was written, so no two recordings share their bytes)."""
     from test_recording import read_rrd
 
-    base = [*TINY, "irregularity=chinese", "track.subgrade.k=40e6", "frames=3"]
-    whole = tmem.load_config([*base, "n_realisations=4", "record=[1]"])
+    # One recorded realisation a study, as most tests' engines: their compiled shape.
+    base = [*TINY, "irregularity=chinese", "track.subgrade.k=40e6"]
+    whole = tmem.load_config([*base, "n_realisations=4", "record=[1,3]"])
     run_study(Scenario.from_config(whole), tmp_path / "one", progress=False)
-    for name, first, record in (("a", 0, "[1]"), ("b", 2, "[]")):
+    for name, first, record in (("a", 0, "[1]"), ("b", 2, "[3]")):
         cfg = tmem.load_config([*base, "n_realisations=2", f"first_realisation={first}",
                                 f"record={record}"])  # fmt: skip
         run_study(Scenario.from_config(cfg), tmp_path / name, progress=False)
@@ -451,7 +452,7 @@ def test_two_shards_merged_hold_one_runs_results(tmp_path, capsys):
                    if not c.endswith(stamps)}  # fmt: skip
     assert data["m"] == data["one"]
     # Shards that overlap, or of another study, are refused with the reason.
-    c = tmem.load_config([*base, "n_realisations=2", "first_realisation=1", "record=[]"])
+    c = tmem.load_config([*base, "n_realisations=2", "first_realisation=1", "record=[2]"])
     run_study(Scenario.from_config(c), tmp_path / "c", progress=False)
     capsys.readouterr()
     bad = ["--merge", str(tmp_path / "x"), str(tmp_path / "a"), str(tmp_path / "c")]

@@ -428,7 +428,8 @@ def test_two_shards_merged_hold_one_runs_results(tmp_path, capsys):
     for name, first, record in (("a", 0, "[1]"), ("b", 2, "[3]")):
         cfg = tmem.load_config([*base, "n_realisations=2", f"first_realisation={first}",
                                 f"record={record}"])  # fmt: skip
-        run_study(Scenario.from_config(cfg), tmp_path / name, progress=False)
+        # (a shard's own report and recording: the merge writes them from its rows)
+        run_study(Scenario.from_config(cfg), tmp_path / name, progress=False, report=False)
     assert sorted(pd.read_parquet(tmp_path / "b" / "realisations.parquet")["realisation"]) == [
         2, 3]  # fmt: skip
     merge = ["--merge", str(tmp_path / "m"), str(tmp_path / "b"), str(tmp_path / "a")]
@@ -453,7 +454,7 @@ def test_two_shards_merged_hold_one_runs_results(tmp_path, capsys):
     assert data["m"] == data["one"]
     # Shards that overlap, or of another study, are refused with the reason.
     c = tmem.load_config([*base, "n_realisations=2", "first_realisation=1", "record=[2]"])
-    run_study(Scenario.from_config(c), tmp_path / "c", progress=False)
+    run_study(Scenario.from_config(c), tmp_path / "c", progress=False, report=False)
     capsys.readouterr()
     bad = ["--merge", str(tmp_path / "x"), str(tmp_path / "a"), str(tmp_path / "c")]
     assert tmem.summarise.main(bad) == 2 and "overlap those of" in capsys.readouterr().err

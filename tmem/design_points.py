@@ -71,21 +71,25 @@ def frequency_response(bins: Bins, u: np.ndarray, x: np.ndarray, force: np.ndarr
     residual is the rms misfit over the rms force, per wheel.
 
     The least squares runs on blocks of :data:`FIT_ROWS` rows (or four times the
-    unknowns): each block's QR with the ``R`` of the blocks before, the force as one more
-    column, so ``R``'s last diagonal is the misfit's norm (a tall-skinny QR, as backward
-    stable as one QR of all the rows; LAPACK's own least squares held all of them, 7.8 GB
-    on the default window)."""
+    unknowns; short passages share one): each block's QR with the ``R`` of the blocks
+    before, the force as one more column, so ``R``'s last diagonal is the misfit's norm
+    (a tall-skinny QR, as backward stable as one QR of all the rows; LAPACK's own least
+    squares held all of them, 7.8 GB on the default window)."""
     n_wheels, d = force.shape[2], bins.dimension
     rows = max(FIT_ROWS, 4 * (d + 1))
     h, residual = np.zeros((n_wheels, len(bins.f)), complex), np.zeros(n_wheels)
     for w in range(n_wheels):
-        r, squares = np.zeros((0, d + 1)), 0.0
+        r, squares, held = np.zeros((0, d + 1)), 0.0, []
         for p in range(len(u)):
             for first in range(0, x.shape[1], rows):
-                b = force[p, first : first + rows, w]
-                a = _regressors(bins, u[p], x[p, first : first + rows, w])
-                r = np.linalg.qr(np.vstack([r, np.column_stack([a, b])]), mode="r")
+                part = slice(first, first + rows)
+                b = force[p, part, w]
+                held.append(np.column_stack([_regressors(bins, u[p], x[p, part, w]), b]))
                 squares += float(b @ b)
+                if sum(map(len, held)) >= rows:  # short passages share a block
+                    r, held = np.linalg.qr(np.vstack([r, *held]), mode="r"), []
+        if held:
+            r = np.linalg.qr(np.vstack([r, *held]), mode="r")
         coef = solve_triangular(r[:d, :d], r[:d, d])
         h[w] = coef[: len(bins.f)] + 1j * coef[len(bins.f) :]
         misfit = abs(r[d, d]) if len(r) > d else 0.0

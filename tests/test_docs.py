@@ -139,3 +139,12 @@ def test_the_quickstart_table_is_the_one_the_program_prints():
         low, high = (float(x) for x in interval.split(", "))
         rows.append({"metric": name, "mean": float(mean), "ci_low": low, "ci_high": high})
     assert console_table(pd.DataFrame(rows), 0.95).splitlines() == lines
+
+
+def test_no_page_claims_more_of_a_merge_than_it_gives():
+    """A merge of shards gives one run's files bit for bit but two: the batch files and
+    the recording's bytes (tests/test_study.py::test_two_shards_merged_hold_one_runs_results).
+    The README said "the same files, bit for bit"; no page says it now."""
+    for page in [*PAGES, ROOT / "experiments" / "README.md"]:
+        text = " ".join(page.read_text().split())
+        assert "same files, bit for bit" not in text, page.name

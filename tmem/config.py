@@ -436,10 +436,10 @@ def _check_value(name: str, value, meta) -> None:
     if bad:
         integer = all(isinstance(x, int) and not isinstance(x, bool) for x in bad)
         unit = f" ({meta['unit']})" if meta["unit"] else ""
-        valid_text = valid.text(integer)
-        finite = all(math.isfinite(x) for x in bad) or valid_text.startswith("a finite")
-        text = f"{'each ' if many else ''}must be {'' if finite else 'a finite number '}"
-        text += f"{valid_text}{unit}"
+        # A bound's text says nothing of infinity: say it where the value is not finite.
+        bounded = valid.low is not None or valid.high is not None
+        finite = "" if all(map(math.isfinite, bad)) or not bounded else "a finite number "
+        text = f"{'each ' if many else ''}must be {finite}{valid.text(integer)}{unit}"
         raise ConfigError(name, value, text)
 
 

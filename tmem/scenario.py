@@ -36,9 +36,9 @@ from tmem.parameters import check_critical_speed, check_damping
 from tmem.solve.plan import Plan
 from tmem.uncertain import Uncertain, draw, parse
 
-#: A law's quantile the gate checks against the critical speed, and one less its
-#: largest against the pad damping the mesh resolves (a draw beyond: one in 1e9
-#: realisations, each refused on its own when its batch is built).
+#: A law's quantile the gate checks against the critical speed, and its ``1 -`` quantile
+#: (the largest draw) against the damping the mesh resolves (a draw beyond either: one
+#: in 1e9 realisations, stopped on its own by its physical bounds).
 SOFTEST_QUANTILE = 1e-9
 
 

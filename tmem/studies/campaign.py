@@ -59,6 +59,15 @@ def check_point_name(name: str) -> None:
         )
 
 
+def _check_overrides(key: str, overrides) -> None:
+    """Refuse Hydra's own keys among a point's (or every point's) overrides: a point runs
+    in ``RUNS/NAME`` with Hydra's defaults, so they would be silently ignored."""
+    for o in overrides:
+        if o.lstrip("+~").startswith(("hydra.", "hydra/")):
+            raise ConfigError(key, o, "a point runs in RUNS/NAME with Hydra's defaults: "
+                              "Hydra's own keys have no effect there, leave them out")  # fmt: skip
+
+
 @dataclass(frozen=True)
 class Campaign:
     """Named points (name -> overrides), in order, and the ``common`` overrides of all
@@ -71,16 +80,10 @@ class Campaign:
     reports: bool = True
 
     def __post_init__(self):
+        _check_overrides("common", self.common)
         for name, overrides in self.points.items():
             check_point_name(name)
-            for o in (*self.common, *overrides):
-                if o.lstrip("+~").startswith(("hydra.", "hydra/")):
-                    raise ConfigError(
-                        f"points.{name}",
-                        o,
-                        "a point runs in RUNS/NAME with Hydra's "
-                        "defaults: Hydra's own keys have no effect there, leave them out",
-                    )
+            _check_overrides(f"points.{name}", overrides)
 
     @classmethod
     def load(cls, path) -> Campaign:
